@@ -1,0 +1,109 @@
+"""Verdict vocabulary and the result records that runs write and reports read (see DESIGN.md)."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+# Per-pixel categories; the index is the value stored in category maps (PNG, one channel).
+CATEGORIES = (
+    "match",
+    "diamond-exit: allowed",
+    "diamond-exit: violation",
+    "gap",
+    "double hit",
+    "edge ownership",
+    "coverage",
+    "shading",
+)
+CATEGORY_INDEX = {name: i for i, name in enumerate(CATEGORIES)}
+
+PASS = "pass"
+PASS_ALLOWED = "pass (allowed deviation)"
+FAIL = "fail"
+ERROR = "error"
+SKIP = "skip"
+VERDICTS = (PASS, PASS_ALLOWED, FAIL, ERROR, SKIP)
+
+
+@dataclass(frozen=True)
+class Tolerance:
+    """Every gate a verdict used; recorded in the verdict so a result says what it was judged against."""
+
+    shading_lsb: int = 2          # magnitude gate: max per-channel difference (0-255) a covered pixel may have
+    shading_count: int = 0        # count gate: how many covered pixels may exceed shading_lsb
+    coverage_count: int = 0       # how many "coverage" pixels (outside the tie band) may differ
+    tie_band_px: float | None = None  # distance from an edge within which coverage may differ; None: from subpixel bits
+    line_deviations: bool = True  # accept the four allowed deviations of GL 4.6 section 14.5.1
+    interior_only: bool = False   # judge shading only away from edges (for backends with other interpolation)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Tolerance":
+        return cls(**d)
+
+
+@dataclass(frozen=True)
+class PixelReport:
+    """One pixel with both values; x, y in window coordinates (lower-left origin)."""
+
+    x: int
+    y: int
+    expected: tuple[int, int, int, int]
+    actual: tuple[int, int, int, int]
+    difference: int  # max per-channel absolute difference
+    category: str
+
+
+@dataclass(frozen=True)
+class Finding:
+    """A named discrepancy, e.g. a broken line rule or a gap, with the pixels involved."""
+
+    category: str
+    rule: str  # e.g. "rule 1", "rule 4", "gap", "shading"
+    message: str
+    pixels: tuple[tuple[int, int], ...] = ()
+
+
+@dataclass
+class Verdict:
+    verdict: str
+    message: str
+    counts: dict[str, int] = field(default_factory=dict)  # category -> pixel count (match excluded)
+    worst: PixelReport | None = None
+    tolerance: Tolerance = field(default_factory=Tolerance)
+    findings: list[Finding] = field(default_factory=list)
+    stats: dict[str, float] = field(default_factory=dict)  # mean_error, max_error, psnr, flip_mean, ...
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class SceneResult:
+    """One scene on one backend: the record a run writes (one JSON object) and a report reads."""
+
+    scene_id: str
+    scene_hash: str
+    family: str
+    backend: str
+    verdict: str
+    message: str
+    counts: dict[str, int] = field(default_factory=dict)
+    worst: dict | None = None
+    tolerance: dict = field(default_factory=dict)
+    findings: list[dict] = field(default_factory=list)
+    stats: dict[str, float] = field(default_factory=dict)
+    parameters: dict = field(default_factory=dict)
+    images: dict[str, str] = field(default_factory=dict)  # expected, actual, difference, categories: paths
+    error: str = ""            # the backend's error output, for `error` verdicts
+    expectation: str = ""      # "", "new failure", "expected failure", "unexpected pass"
+    duration_s: float = 0.0
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "SceneResult":
+        return cls(**d)

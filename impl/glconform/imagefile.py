@@ -1,0 +1,67 @@
+"""Image files through OpenImageIO. Arrays in glconform have row 0 at the bottom (GL's origin); files are stored
+top-down as every viewer expects, so this module is the one place that flips rows."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+
+class ImageFileError(ValueError):
+    """An image file that cannot be read or written; the message names the file."""
+
+
+def _oiio():
+    try:
+        import OpenImageIO as oiio
+    except ImportError as e:  # pragma: no cover - a declared dependency
+        raise ImageFileError(f"OpenImageIO is not installed ({e}); install: pip install OpenImageIO") from None
+    return oiio
+
+
+def write_image(path: str | Path, image: np.ndarray, metadata: dict[str, str] | None = None) -> None:
+    """Write a (H, W, C) uint8 array with lower-left origin as a lossless PNG; metadata become PNG text chunks."""
+    oiio = _oiio()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    image = np.ascontiguousarray(image[::-1])
+    if image.ndim == 2:
+        image = image[:, :, None]
+    h, w, c = image.shape
+    spec = oiio.ImageSpec(w, h, c, oiio.UINT8)
+    for key, value in (metadata or {}).items():
+        spec.attribute(key, str(value))
+    out = oiio.ImageOutput.create(str(path))
+    if out is None or not out.open(str(path), spec):
+        raise ImageFileError(f"{path}: cannot write image: {oiio.geterror()}")
+    try:
+        if not out.write_image(image):
+            raise ImageFileError(f"{path}: cannot write image: {out.geterror()}")
+    finally:
+        out.close()
+
+
+def read_image(path: str | Path, channels: int | None = 4) -> tuple[np.ndarray, dict[str, str]]:
+    """Read an image as uint8 with lower-left origin, and its text metadata."""
+    oiio = _oiio()
+    path = Path(path)
+    if not path.is_file():
+        raise ImageFileError(f"{path}: no such image file")
+    inp = oiio.ImageInput.open(str(path))
+    if inp is None:
+        raise ImageFileError(f"{path}: not a readable image ({oiio.geterror().strip() or 'unknown format'})")
+    try:
+        spec = inp.spec()
+        pixels = inp.read_image(0, 0, 0, spec.nchannels, oiio.UINT8)
+        if pixels is None or getattr(pixels, "size", 0) == 0:
+            raise ImageFileError(f"{path}: corrupt or truncated image ({inp.geterror().strip()})")
+        metadata = {a.name: str(a.value) for a in spec.extra_attribs}
+    finally:
+        inp.close()
+    image = np.asarray(pixels, dtype=np.uint8).reshape(spec.height, spec.width, spec.nchannels)[::-1]
+    if channels == 4 and image.shape[2] != 4:
+        rgba = np.full(image.shape[:2] + (4,), 255, np.uint8)
+        rgba[:, :, :min(3, image.shape[2])] = image[:, :, :3] if image.shape[2] >= 3 else image[:, :, :1]
+        image = rgba
+    return np.ascontiguousarray(image), metadata

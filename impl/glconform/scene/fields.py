@@ -1,0 +1,276 @@
+"""Typed field specifications: one description per scene field drives parsing, validation, JSON output and the
+JSON Schema, so the three can never disagree."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any
+
+
+class SceneError(ValueError):
+    """A scene that cannot be used: names the file, the field (a JSON path) and what is allowed."""
+
+    def __init__(self, field: str, message: str, source: str | None = None):
+        self.field = field
+        self.message = message
+        self.source = source
+        super().__init__(self._text())
+
+    def _text(self) -> str:
+        where = f"{self.source}: " if self.source else ""
+        return f"{where}{self.field or '(scene)'}: {self.message}"
+
+    def with_source(self, source: str) -> "SceneError":
+        return SceneError(self.field, self.message, source)
+
+
+def _join(path: str, key: str | int) -> str:
+    if isinstance(key, int):
+        return f"{path}[{key}]"
+    return f"{path}.{key}" if path else key
+
+
+def _finite(value: Any, path: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise SceneError(path, f"expected a number, got {type(value).__name__} {value!r}")
+    if not math.isfinite(value):
+        raise SceneError(path, f"{value!r} is not finite; allowed: finite numbers")
+    return float(value)
+
+
+class Spec:
+    def parse(self, value: Any, path: str) -> Any:
+        raise NotImplementedError
+
+    def dump(self, value: Any) -> Any:
+        return value
+
+    def schema(self) -> dict:
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class Number(Spec):
+    minimum: float | None = None
+    maximum: float | None = None
+    also: tuple[float, ...] = ()  # isolated values allowed outside the range (spot cutoff 180)
+
+    def parse(self, value, path):
+        v = _finite(value, path)
+        if v in self.also:
+            return v
+        if (self.minimum is not None and v < self.minimum) or (self.maximum is not None and v > self.maximum):
+            extra = "".join(f" or exactly {a:g}" for a in self.also)
+            raise SceneError(path, f"{v:g} is out of range; allowed: [{self.minimum:g}, {self.maximum:g}]{extra}"
+                             if self.maximum is not None else f"{v:g} is out of range; allowed: >= {self.minimum:g}")
+        return v
+
+    def schema(self):
+        s: dict = {"type": "number"}
+        if self.minimum is not None:
+            s["minimum"] = self.minimum
+        if self.maximum is not None:
+            s["maximum"] = self.maximum
+        if self.also:
+            return {"anyOf": [s] + [{"const": a} for a in self.also]}
+        return s
+
+
+@dataclass(frozen=True)
+class Integer(Spec):
+    minimum: int
+    maximum: int
+
+    def parse(self, value, path):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise SceneError(path, f"expected an integer, got {value!r}")
+        if not self.minimum <= value <= self.maximum:
+            raise SceneError(path, f"{value} is out of range; allowed: {self.minimum} to {self.maximum}")
+        return value
+
+    def schema(self):
+        return {"type": "integer", "minimum": self.minimum, "maximum": self.maximum}
+
+
+@dataclass(frozen=True)
+class Boolean(Spec):
+    def parse(self, value, path):
+        if not isinstance(value, bool):
+            raise SceneError(path, f"expected true or false, got {value!r}")
+        return value
+
+    def schema(self):
+        return {"type": "boolean"}
+
+
+@dataclass(frozen=True)
+class Text(Spec):
+    def parse(self, value, path):
+        if not isinstance(value, str):
+            raise SceneError(path, f"expected a string, got {value!r}")
+        return value
+
+    def schema(self):
+        return {"type": "string"}
+
+
+@dataclass(frozen=True)
+class Choice(Spec):
+    choices: tuple[str, ...]
+
+    def parse(self, value, path):
+        if value not in self.choices:
+            raise SceneError(path, f"{value!r} is not allowed; allowed values: {', '.join(self.choices)}")
+        return value
+
+    def schema(self):
+        return {"enum": list(self.choices)}
+
+
+@dataclass(frozen=True)
+class Vector(Spec):
+    """A fixed-size vector; shorter forms are accepted and padded (GL's (x, y) -> (x, y, 0, 1))."""
+
+    size: int
+    accept: tuple[int, ...]
+    pad: tuple[float, ...] = ()
+
+    def parse(self, value, path):
+        if not isinstance(value, (list, tuple)) or len(value) not in self.accept:
+            sizes = " or ".join(str(a) for a in self.accept)
+            raise SceneError(path, f"expected a list of {sizes} numbers, got {value!r}")
+        v = [_finite(x, _join(path, i)) for i, x in enumerate(value)]
+        v += list(self.pad[len(v) - self.size:]) if len(v) < self.size else []
+        return tuple(v)
+
+    def schema(self):
+        return {"type": "array", "items": {"type": "number"},
+                "minItems": min(self.accept), "maxItems": max(self.accept)}
+
+
+@dataclass(frozen=True)
+class Matrix(Spec):
+    """A 4x4 matrix as four rows (row-major, as written on paper; GL loads it transposed)."""
+
+    def parse(self, value, path):
+        if not isinstance(value, (list, tuple)) or len(value) != 4:
+            raise SceneError(path, f"expected 4 rows of 4 numbers, got {value!r}")
+        rows = []
+        for i, row in enumerate(value):
+            if not isinstance(row, (list, tuple)) or len(row) != 4:
+                raise SceneError(_join(path, i), f"expected a row of 4 numbers, got {row!r}")
+            rows.append(tuple(_finite(x, _join(_join(path, i), j)) for j, x in enumerate(row)))
+        return tuple(rows)
+
+    def dump(self, value):
+        return [list(r) for r in value]
+
+    def schema(self):
+        row = {"type": "array", "items": {"type": "number"}, "minItems": 4, "maxItems": 4}
+        return {"type": "array", "items": row, "minItems": 4, "maxItems": 4}
+
+
+@dataclass(frozen=True)
+class ListOf(Spec):
+    item: Spec
+    min_items: int = 0
+
+    def parse(self, value, path):
+        if not isinstance(value, (list, tuple)):
+            raise SceneError(path, f"expected a list, got {value!r}")
+        if len(value) < self.min_items:
+            raise SceneError(path, f"expected at least {self.min_items} item(s), got {len(value)}")
+        return tuple(self.item.parse(v, _join(path, i)) for i, v in enumerate(value))
+
+    def dump(self, value):
+        return [self.item.dump(v) for v in value]
+
+    def schema(self):
+        return {"type": "array", "items": self.item.schema(), "minItems": self.min_items}
+
+
+@dataclass(frozen=True)
+class Optional(Spec):
+    inner: Spec
+
+    def parse(self, value, path):
+        return None if value is None else self.inner.parse(value, path)
+
+    def dump(self, value):
+        return None if value is None else self.inner.dump(value)
+
+    def schema(self):
+        return {"anyOf": [self.inner.schema(), {"type": "null"}]}
+
+
+@dataclass(frozen=True)
+class Record(Spec):
+    """A nested dataclass whose fields carry their own specs."""
+
+    cls: type
+
+    def parse(self, value, path):
+        if not isinstance(value, dict):
+            raise SceneError(path, f"expected an object, got {value!r}")
+        specs = {f.name: f for f in dataclasses.fields(self.cls)}
+        unknown = sorted(set(value) - set(specs))
+        if unknown:
+            raise SceneError(_join(path, unknown[0]), f"unknown key; allowed keys: {', '.join(specs)}")
+        kwargs = {}
+        for name, f in specs.items():
+            if name in value:
+                kwargs[name] = f.metadata["spec"].parse(value[name], _join(path, name))
+            elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+                raise SceneError(_join(path, name), "required key is missing")
+        try:
+            return self.cls(**kwargs)
+        except SceneError as e:
+            raise SceneError(_join(path, e.field) if e.field else path, e.message) from None
+
+    def dump(self, value):
+        return {f.name: f.metadata["spec"].dump(getattr(value, f.name)) for f in dataclasses.fields(self.cls)}
+
+    def schema(self):
+        fields = dataclasses.fields(self.cls)
+        s = {"type": "object", "additionalProperties": False,
+             "properties": {f.name: _described(f.metadata["spec"].schema(), f.metadata["doc"]) for f in fields},
+             "required": [f.name for f in fields
+                          if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING]}
+        if self.cls.__doc__:
+            s["description"] = " ".join(self.cls.__doc__.split())
+        return s
+
+
+@dataclass(frozen=True)
+class Parameters(Spec):
+    """A flat JSON object of scalars, kept as ordered (name, value) pairs so scenes stay immutable."""
+
+    def parse(self, value, path):
+        if not isinstance(value, dict):
+            raise SceneError(path, f"expected an object of name: value, got {value!r}")
+        for k, v in value.items():
+            if not isinstance(v, (str, int, float, bool)) or (isinstance(v, float) and not math.isfinite(v)):
+                raise SceneError(_join(path, k), f"expected a string, finite number or boolean, got {v!r}")
+        return tuple(value.items())
+
+    def dump(self, value):
+        return dict(value)
+
+    def schema(self):
+        return {"type": "object", "additionalProperties": {"type": ["string", "number", "boolean"]}}
+
+
+def _described(schema: dict, doc: str) -> dict:
+    return {**schema, "description": doc} if doc else schema
+
+
+def field(spec: Spec, default: Any = dataclasses.MISSING, doc: str = "") -> Any:
+    """A dataclass field carrying its spec (and a description for the schema)."""
+    meta = {"spec": spec, "doc": doc}
+    if isinstance(default, (list, dict)):
+        raise TypeError("mutable defaults are not allowed")
+    if default is dataclasses.MISSING:
+        return dataclasses.field(metadata=meta)
+    return dataclasses.field(default=default, metadata=meta)
