@@ -1,0 +1,1 @@
+"""pytest plugin (entry point `pytest11`): conformance runs of scene families against backends."""
