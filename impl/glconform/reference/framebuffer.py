@@ -1,0 +1,52 @@
+"""Per-fragment operations and the framebuffer: colour conversion, depth test, blending (GL 4.6 chapter 17)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def to_unorm8(color: np.ndarray) -> np.ndarray:
+    """round(clamp(c) * 255), round to nearest (GL 4.6 section 2.3.5.2)."""
+    return np.floor(np.clip(color, 0.0, 1.0) * 255.0 + 0.5).astype(np.int64)
+
+
+def compose(width: int, height: int, clear_color, pixel: np.ndarray, depth: np.ndarray, rgba8: np.ndarray,
+            order: np.ndarray, blend: str, depth_test: bool) -> np.ndarray:
+    """Resolve fragments (pixel index y*width + x, window depth, int RGBA, submission order) into an image.
+
+    Fragments reach a pixel in submission order. With GL_LESS a fragment passes when its depth is below every
+    earlier fragment's depth at that pixel (failing ones never lower the stored depth, so the running minimum of all
+    earlier depths is the stored value). Without blending the last passing fragment wins; additive blending sums
+    the passing fragments onto the clear colour, clamped (GL_ONE, GL_ONE on a normalized buffer)."""
+    image = np.empty((height * width, 4), np.int64)
+    image[:] = to_unorm8(np.asarray(clear_color, dtype=np.float64))
+    if len(pixel) == 0:
+        return image.reshape(height, width, 4).astype(np.uint8)
+    idx = np.lexsort((order, pixel))
+    pixel, depth, rgba8 = pixel[idx], depth[idx], rgba8[idx]
+    group_start = np.ones(len(pixel), bool)
+    group_start[1:] = pixel[1:] != pixel[:-1]
+    if depth_test:
+        # segmented running minimum of the earlier depths: offset each group below all earlier ones
+        group = np.cumsum(group_start) - 1
+        shifted = depth - 4.0 * group
+        prior = np.empty_like(shifted)
+        prior[0] = np.inf
+        prior[1:] = np.minimum.accumulate(shifted)[:-1]
+        prior = np.where(group_start, 1.0, prior + 4.0 * group)  # the depth buffer is cleared to 1
+        passed = depth < prior
+        pixel, rgba8 = pixel[passed], rgba8[passed]
+        group_start = np.ones(len(pixel), bool)
+        group_start[1:] = pixel[1:] != pixel[:-1]
+    if len(pixel) == 0:
+        return image.reshape(height, width, 4).astype(np.uint8)
+    if blend == "additive":
+        starts = np.flatnonzero(group_start)
+        sums = np.add.reduceat(rgba8, starts, axis=0)
+        targets = pixel[starts]
+        image[targets] = np.minimum(image[targets] + sums, 255)
+    else:
+        last = np.ones(len(pixel), bool)
+        last[:-1] = pixel[1:] != pixel[:-1]
+        image[pixel[last]] = rgba8[last]
+    return image.reshape(height, width, 4).astype(np.uint8)

@@ -1,0 +1,226 @@
+"""The reference vertex pipeline: transform, lighting, primitive assembly, clipping, viewport and snapping.
+
+Produces primitives in window coordinates with snapped integer x, y (units of 1/2^subpixel_bits pixel) and the
+attributes to interpolate. The comparator uses the same geometry (edge positions, line endpoints) to classify
+differences, so it lives apart from the rasterizers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..scene import Draw, Scene
+from .lighting import eye_normals, shade
+
+# Guard band: x and y are clipped at GUARD * w (4x the viewport), z at the near and far planes (GL 4.6 section 13.7).
+# Clipping x and y at the viewport instead would move endpoints onto the window edge and change which fragments the
+# half-open diamond-exit rule drops there; fragments outside the viewport are discarded after rasterization, as
+# implementations with a guard band do. The band keeps window coordinates small enough for exact int64 arithmetic.
+GUARD = 4.0
+W_EPSILON = 1e-12
+
+
+@dataclass
+class Primitives:
+    """Primitives of one kind in window space. `vertices` is (n, k, 2) int64 snapped x, y (k = 2 lines, 3 triangles)."""
+
+    vertices: np.ndarray      # (n, k, 2) int64, units of 1/2^bits pixel
+    window: np.ndarray        # (n, k, 3) float64 window x, y, z before snapping
+    inv_w: np.ndarray         # (n, k) 1/w_clip, for perspective-correct interpolation
+    attributes: np.ndarray    # (n, k, m) float64 attributes to interpolate
+    flat: np.ndarray          # (n, m) attributes of the provoking vertex
+    order: np.ndarray         # (n,) int64 submission order (for blending and "last wins")
+    front: np.ndarray         # (n,) bool, facing by window-space signed area (lines: True)
+    draw_index: np.ndarray    # (n,) int64 which draw call
+    primitive_index: np.ndarray  # (n,) int64 index of the unclipped primitive within its draw call
+
+    @classmethod
+    def empty(cls, k: int, m: int) -> "Primitives":
+        z = np.zeros
+        return cls(z((0, k, 2), np.int64), z((0, k, 3)), z((0, k)), z((0, k, m)), z((0, m)), z(0, np.int64),
+                   z(0, bool), z(0, np.int64), z(0, np.int64))
+
+
+@dataclass
+class AttributeLayout:
+    """Which slice of the attribute vector holds what (vertex-stage lighting needs front and back colours; fragment
+    stage lighting needs the eye-space position, normal and vertex colour)."""
+
+    stage: str  # "colour" or "fragment"
+    size: int
+
+    FRONT = slice(0, 4)
+    BACK = slice(4, 8)
+    EYE = slice(0, 4)
+    NORMAL = slice(4, 7)
+    COLOR = slice(7, 11)
+
+
+def attribute_layout(scene: Scene) -> AttributeLayout:
+    if scene.lighting is not None and scene.lighting.stage == "fragment" and scene.shade_model == "smooth":
+        return AttributeLayout("fragment", 11)
+    return AttributeLayout("colour", 8)
+
+
+def _vertex_attributes(scene: Scene, draw: Draw, eye: np.ndarray, layout: AttributeLayout) -> np.ndarray:
+    n = len(draw.positions)
+    colors = np.asarray(draw.colors if draw.colors is not None else [(1.0, 1.0, 1.0, 1.0)] * n, dtype=np.float64)
+    if scene.lighting is None:
+        c = np.clip(colors, 0.0, 1.0)  # GL 2.1 section 2.14.8: colours are clamped when lighting is off
+        return np.concatenate([c, c], axis=1)
+    normals = np.asarray(draw.normals if draw.normals is not None else [(0.0, 0.0, 1.0)] * n, dtype=np.float64)
+    mv = np.asarray(scene.modelview, dtype=np.float64)
+    n_eye = eye_normals(scene.lighting, mv, normals)
+    if layout.stage == "fragment":
+        return np.concatenate([eye, n_eye, colors], axis=1)
+    front = sum(shade(scene.lighting, eye, n_eye, colors, back=False))
+    back = sum(shade(scene.lighting, eye, n_eye, colors, back=True)) if scene.lighting.two_side else front
+    return np.concatenate([front, back], axis=1)
+
+
+def _assemble(mode: str, n: int) -> np.ndarray:
+    """Vertex indices of each primitive, provoking (last) vertex last (GL 4.6 section 10.1, Table 15.x)."""
+    i = np.arange(n)
+    if mode == "lines":
+        return np.stack([i[0:n - 1:2], i[1:n:2]], axis=1)
+    if mode == "line_strip":
+        return np.stack([i[:-1], i[1:]], axis=1)
+    if mode == "line_loop":
+        return np.stack([i, np.roll(i, -1)], axis=1)
+    if mode == "triangles":
+        m = n // 3 * 3
+        return i[:m].reshape(-1, 3)
+    if mode == "triangle_strip":
+        k = np.arange(max(n - 2, 0))
+        odd = k % 2 == 1
+        # odd triangles swap their first two vertices so every triangle of a strip keeps the strip's orientation
+        return np.stack([np.where(odd, k + 1, k), np.where(odd, k, k + 1), k + 2], axis=1)
+    if mode == "triangle_fan":
+        k = np.arange(max(n - 2, 0))
+        return np.stack([np.zeros_like(k), k + 1, k + 2], axis=1)
+    raise ValueError(mode)
+
+
+# Rows p, offsets o: a clip-space point v is inside when p . v - o >= 0.
+PLANES = np.array([[0, 0, 1, 1], [0, 0, -1, 1], [1, 0, 0, GUARD], [-1, 0, 0, GUARD], [0, 1, 0, GUARD],
+                   [0, -1, 0, GUARD], [0, 0, 0, 1]], dtype=np.float64)
+OFFSETS = np.array([0, 0, 0, 0, 0, 0, W_EPSILON])
+
+
+def _plane_distances(points: np.ndarray) -> np.ndarray:
+    """(..., 4) clip-space points -> (..., planes) signed distances."""
+    return points @ PLANES.T - OFFSETS
+
+
+def _clip_polygon(clip: np.ndarray, attrs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Sutherland-Hodgman against all planes; attributes are interpolated linearly in clip space (13.7)."""
+    pts, att = list(clip), list(attrs)
+    for plane, offset in zip(PLANES, OFFSETS):
+        if not pts:
+            break
+        d = [float(plane @ p - offset) for p in pts]
+        out_p, out_a = [], []
+        for j in range(len(pts)):
+            k = (j + 1) % len(pts)
+            if d[j] >= 0:
+                out_p.append(pts[j])
+                out_a.append(att[j])
+            if (d[j] >= 0) != (d[k] >= 0):
+                t = d[j] / (d[j] - d[k])
+                out_p.append(pts[j] + t * (pts[k] - pts[j]))
+                out_a.append(att[j] + t * (att[k] - att[j]))
+        pts, att = out_p, out_a
+    return np.array(pts).reshape(-1, 4), np.array(att).reshape(len(pts), attrs.shape[1])
+
+
+def _clip_segments(clip: np.ndarray, attrs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Liang-Barsky on (n, 2, 4) segments, vectorized. Returns clipped points, attributes and the kept mask."""
+    d = _plane_distances(clip)  # (n, 2, planes)
+    d0, d1 = d[:, 0], d[:, 1]
+    keep = ~np.any((d0 < 0) & (d1 < 0), axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = d0 / (d0 - d1)
+    t0 = np.max(np.where((d0 < 0) & (d1 >= 0), t, 0.0), axis=1)
+    t1 = np.min(np.where((d1 < 0) & (d0 >= 0), t, 1.0), axis=1)
+    keep &= t0 <= t1
+    ts = np.stack([t0, t1], axis=1)[:, :, None]
+    p = clip[:, :1] + ts * (clip[:, 1:] - clip[:, :1])
+    a = attrs[:, :1] + ts * (attrs[:, 1:] - attrs[:, :1])
+    return p, a, keep
+
+
+def _to_window(scene: Scene, clip: np.ndarray, subpixel_bits: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Perspective divide and viewport transform (13.8), then snapping of x, y to the subpixel grid (14.6)."""
+    inv_w = 1.0 / clip[..., 3]
+    ndc = clip[..., :3] * inv_w[..., None]
+    window = np.stack([(ndc[..., 0] + 1) * scene.width / 2, (ndc[..., 1] + 1) * scene.height / 2,
+                       (ndc[..., 2] + 1) / 2], axis=-1)
+    snapped = np.rint(window[..., :2] * (1 << subpixel_bits)).astype(np.int64)
+    return snapped, window, inv_w
+
+
+def window_primitives(scene: Scene, subpixel_bits: int = 8) -> tuple[Primitives, Primitives, AttributeLayout]:
+    """All lines and all triangles of the scene in window space, in submission order."""
+    layout = attribute_layout(scene)
+    proj = np.asarray(scene.projection, dtype=np.float64)
+    mv = np.asarray(scene.modelview, dtype=np.float64)
+    parts = {2: [], 3: []}
+    order = 0
+    for di, draw in enumerate(scene.draws):
+        pos = np.asarray(draw.positions, dtype=np.float64)
+        eye = pos @ mv.T
+        clip = eye @ proj.T
+        attrs = _vertex_attributes(scene, draw, eye, layout)
+        idx = _assemble(draw.mode, len(pos))
+        if len(idx) == 0:
+            continue
+        orders = order + np.arange(len(idx))
+        order += len(idx)
+        prim_index = np.arange(len(idx))
+        flat = attrs[idx[:, -1]]
+        if draw.is_line:
+            p, a, keep = _clip_segments(clip[idx], attrs[idx])
+            parts[2].append((p[keep], a[keep], flat[keep], orders[keep], di, prim_index[keep]))
+        else:
+            tri_c, tri_a, tri_f, tri_o, tri_i = [], [], [], [], []
+            inside = np.all(_plane_distances(clip[idx]) >= 0, axis=(1, 2))
+            tri_c.append(clip[idx[inside]])
+            tri_a.append(attrs[idx[inside]])
+            tri_f.append(flat[inside])
+            tri_o.append(orders[inside])
+            tri_i.append(prim_index[inside])
+            for t in np.flatnonzero(~inside):  # only primitives crossing a plane take this path
+                poly, pa = _clip_polygon(clip[idx[t]], attrs[idx[t]])
+                for j in range(1, len(poly) - 1):  # a fan keeps the polygon's orientation
+                    tri_c.append(poly[[0, j, j + 1]][None])
+                    tri_a.append(pa[[0, j, j + 1]][None])
+                    tri_f.append(flat[t][None])
+                    tri_o.append(orders[t:t + 1])
+                    tri_i.append(prim_index[t:t + 1])
+            parts[3].append((np.concatenate(tri_c), np.concatenate(tri_a), np.concatenate(tri_f),
+                             np.concatenate(tri_o), di, np.concatenate(tri_i)))
+    out = []
+    for k in (2, 3):
+        if not parts[k]:
+            out.append(Primitives.empty(k, layout.size))
+            continue
+        clip = np.concatenate([p[0] for p in parts[k]])
+        snapped, window, inv_w = _to_window(scene, clip, subpixel_bits)
+        if k == 3:
+            e = snapped.astype(np.float64)
+            area = ((e[:, 1, 0] - e[:, 0, 0]) * (e[:, 2, 1] - e[:, 0, 1])
+                    - (e[:, 2, 0] - e[:, 0, 0]) * (e[:, 1, 1] - e[:, 0, 1]))
+            front = area > 0  # counter-clockwise is front (glFrontFace default), 14.6.1
+        else:
+            front = np.ones(len(clip), bool)
+        out.append(Primitives(
+            vertices=snapped, window=window, inv_w=inv_w,
+            attributes=np.concatenate([p[1] for p in parts[k]]),
+            flat=np.concatenate([p[2] for p in parts[k]]),
+            order=np.concatenate([p[3] for p in parts[k]]).astype(np.int64),
+            front=front,
+            draw_index=np.concatenate([np.full(len(p[0]), p[4], np.int64) for p in parts[k]]),
+            primitive_index=np.concatenate([p[5] for p in parts[k]]).astype(np.int64)))
+    return out[0], out[1], layout

@@ -1,0 +1,120 @@
+"""Line segments by the exact diamond-exit rule (GL 4.6 section 14.5.1), in integer arithmetic.
+
+Coordinates are snapped window coordinates in units of 1/S pixel, S = 2^subpixel_bits (S even, so pixel centres
+c*S + S/2 are integers). Boundary cases are settled by perturbing both endpoints by -(eps, eps^2), eps -> 0+, which
+is evaluated symbolically: every comparison below is exact.
+
+Why per-column (x-major) evaluation is exact: for |slope| <= 1, the L1 distance from a diamond's centre to the
+points of the line is smallest at the centre's column, so the line meets the open diamond of centre (Cx, Cy) iff
+|y(Cx) - Cy| < S/2, i.e. exactly one diamond per column whose centre lies within the segment's x range. Beyond the
+range, the only diamonds the segment can meet are those containing an endpoint. The fragments are therefore: one per
+column centre in [min x, max x) (the range is half-open because of the perturbation), plus the diamond containing
+p_a, minus the diamond containing p_b (lines are half-open).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def _floor_div_exact(num: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """floor(num/den) and whether the division is exact, for den > 0."""
+    q = np.floor_divide(num, den)
+    return q, (num - q * den) == 0
+
+
+def _endpoint_diamond(p: np.ndarray, s: int) -> tuple[np.ndarray, np.ndarray]:
+    """The fragment whose open diamond contains p - (eps, eps^2), and whether such a diamond exists.
+
+    Diamonds are inscribed in their pixel squares, so only the square containing the perturbed point can hold it:
+    that square is ceil(p/S) - 1 in each axis. With u, v the offsets from its centre, |u - eps| + |v - eps^2| < S/2
+    holds iff |u| + |v| < S/2, or |u| + |v| = S/2 and u > 0 (the eps term decides; it is never zero)."""
+    h = s // 2
+    pix = -np.floor_divide(-p, s) - 1
+    u = p[..., 0] - (pix[..., 0] * s + h)
+    v = p[..., 1] - (pix[..., 1] * s + h)
+    l1 = np.abs(u) + np.abs(v)
+    return pix, (l1 < h) | ((l1 == h) & (u > 0))
+
+
+def diamond_exit_fragments(a: np.ndarray, b: np.ndarray, subpixel_bits: int) -> tuple[np.ndarray, np.ndarray]:
+    """Fragments of segments a[i] -> b[i] ((n, 2) int64 snapped coordinates).
+
+    Returns (segment index, (k, 2) int64 fragment x, y), each segment's fragments ordered from a to b.
+    Fragments outside the viewport are included; the caller discards them."""
+    s = 1 << subpixel_bits
+    h = s // 2
+    a = np.asarray(a, dtype=np.int64).reshape(-1, 2)
+    b = np.asarray(b, dtype=np.int64).reshape(-1, 2)
+    n = len(a)
+    d = b - a
+    x_major = np.abs(d[:, 0]) >= np.abs(d[:, 1])
+    # Work in (major, minor) axes; for y-major segments the perturbation is -(eps^2, eps) in these axes.
+    major = np.where(x_major, 0, 1)
+    minor = 1 - major
+    rows = np.arange(n)
+    am, an = a[rows, major], a[rows, minor]
+    dm, dn = d[rows, major], d[rows, minor]
+    lo, hi = np.minimum(am, am + dm), np.maximum(am, am + dm)
+    # column centres c*S + h in [lo, hi): c from ceil((lo-h)/S) to ceil((hi-h)/S) - 1
+    c_lo = -np.floor_divide(-(lo - h), s)
+    c_hi = -np.floor_divide(-(hi - h), s) - 1
+    count = np.maximum(c_hi - c_lo + 1, 0)
+    seg = np.repeat(rows, count)
+    start = np.repeat(np.cumsum(count) - count, count)
+    step = np.arange(count.sum()) - start
+    forward = np.repeat(dm > 0, count)
+    col = np.where(forward, np.repeat(c_lo, count) + step, np.repeat(c_hi, count) - step)
+    centre = col * s + h
+    # minor coordinate at the column centre: y = an + dn (centre - am) / dm, as num / den with den > 0
+    sign = np.where(dm[seg] < 0, -1, 1)
+    num = (an[seg] * dm[seg] + dn[seg] * (centre - am[seg])) * sign
+    den = dm[seg] * sign * s
+    q, exact = _floor_div_exact(num, den)
+    # On an exact diamond corner the perturbation moves the line by slope*eps - eps^2 (x-major) or by
+    # -eps + slope*eps^2 (y-major) along the minor axis: up for a positive x-major slope, down otherwise.
+    up = x_major[seg] & (dn[seg] * dm[seg] > 0)
+    row = np.where(exact & ~up, q - 1, q)
+    frag = np.empty((len(seg), 2), np.int64)
+    xm = x_major[seg]
+    frag[:, 0] = np.where(xm, col, row)
+    frag[:, 1] = np.where(xm, row, col)
+
+    start_pix, start_in = _endpoint_diamond(a, s)
+    end_pix, end_in = _endpoint_diamond(b, s)
+    # the diamond containing p_a is produced; it is either a column fragment already or precedes them
+    extra = np.flatnonzero(start_in)
+    seg = np.concatenate([extra, seg])
+    frag = np.concatenate([start_pix[extra], frag])
+    order = np.concatenate([np.full(len(extra), -1, np.int64), step])
+    keep = ~(end_in[seg] & np.all(frag == end_pix[seg], axis=1))
+    seg, frag, order = seg[keep], frag[keep], order[keep]
+    # drop the duplicate when the start diamond is also a column fragment
+    idx = np.lexsort((order, frag[:, 1], frag[:, 0], seg))
+    seg, frag, order = seg[idx], frag[idx], order[idx]
+    dup = np.zeros(len(seg), bool)
+    dup[1:] = (seg[1:] == seg[:-1]) & np.all(frag[1:] == frag[:-1], axis=1)
+    seg, frag, order = seg[~dup], frag[~dup], order[~dup]
+    idx = np.lexsort((order, seg))
+    return seg[idx], frag[idx]
+
+
+def wide_line_fragments(a: np.ndarray, b: np.ndarray, width: int, subpixel_bits: int
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """Non-antialiased wide lines (14.5.2.1): the segment moved by -(w-1)/2 along the minor axis is rasterized,
+    and each fragment becomes a column (x-major) or row (y-major) of w fragments starting at it."""
+    if width <= 1:
+        return diamond_exit_fragments(a, b, subpixel_bits)
+    s = 1 << subpixel_bits
+    a = np.asarray(a, dtype=np.int64).reshape(-1, 2)
+    b = np.asarray(b, dtype=np.int64).reshape(-1, 2)
+    d = b - a
+    minor = np.where(np.abs(d[:, 0]) >= np.abs(d[:, 1]), 1, 0)
+    shift = np.zeros_like(a)
+    shift[np.arange(len(a)), minor] = (width - 1) * s // 2
+    seg, frag = diamond_exit_fragments(a - shift, b - shift, subpixel_bits)
+    k = np.arange(width)
+    seg_w = np.repeat(seg, width)
+    frag_w = np.repeat(frag, width, axis=0)
+    frag_w[np.arange(len(frag_w)), minor[seg_w]] += np.tile(k, len(seg))
+    return seg_w, frag_w

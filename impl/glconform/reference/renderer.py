@@ -1,0 +1,101 @@
+"""The reference renderer: scene -> RGBA8 image, spec-exact (see the package docstring for the rules)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..backends.base import BackendInfo
+from ..scene import Scene
+from ..scene.features import FEATURES
+from .framebuffer import compose, to_unorm8
+from .geometry import AttributeLayout, Primitives, window_primitives
+from .lighting import shade
+from .lines import wide_line_fragments
+from .triangles import TIE_RULES, triangle_fragments
+
+DEFAULT_SUBPIXEL_BITS = 8
+
+
+def _interpolate(prims: Primitives, index: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """Perspective-correct interpolation (14.6.1 eq. 14.9): weights are window-space barycentrics."""
+    wv = weights * prims.inv_w[index]
+    wv /= wv.sum(axis=1, keepdims=True)
+    return np.einsum("nk,nkm->nm", wv, prims.attributes[index])
+
+
+def _fragment_colors(scene: Scene, prims: Primitives, layout: AttributeLayout, index: np.ndarray,
+                     weights: np.ndarray) -> np.ndarray:
+    front = prims.front[index]
+    if scene.shade_model == "flat":
+        attrs = prims.flat[index]
+    else:
+        attrs = _interpolate(prims, index, weights)
+    if layout.stage == "fragment":
+        color = np.empty((len(index), 4))
+        for back in (False, True):
+            sel = front == (not back) if scene.lighting.two_side else np.full(len(index), not back)
+            if sel.any():
+                p, s = shade(scene.lighting, attrs[sel, layout.EYE], attrs[sel, layout.NORMAL],
+                             attrs[sel, layout.COLOR], back=back, stage_normalize=True)
+                color[sel] = p + s
+        return color
+    return np.where(front[:, None], attrs[:, layout.FRONT], attrs[:, layout.BACK])
+
+
+def _line_fragments(scene, lines: Primitives, subpixel_bits):
+    width = max(int(np.floor(scene.line_width + 0.5)), 1)
+    seg, xy = wide_line_fragments(lines.vertices[:, 0], lines.vertices[:, 1], width, subpixel_bits)
+    inside = (xy[:, 0] >= 0) & (xy[:, 0] < scene.width) & (xy[:, 1] >= 0) & (xy[:, 1] < scene.height)
+    seg, xy = seg[inside], xy[inside]
+    # t = ((p_r - p_a) . (p_b - p_a)) / |p_b - p_a|^2 at the fragment centre (14.5.1 eq. 14.5)
+    s = float(1 << subpixel_bits)
+    pa = lines.vertices[seg, 0] / s
+    d = (lines.vertices[seg, 1] - lines.vertices[seg, 0]) / s
+    centre = xy + 0.5
+    length2 = np.maximum((d * d).sum(axis=1), 1e-30)
+    t = np.clip(((centre - pa) * d).sum(axis=1) / length2, 0.0, 1.0)
+    weights = np.stack([1 - t, t], axis=1)
+    return seg, xy, weights
+
+
+def render(scene: Scene, subpixel_bits: int = DEFAULT_SUBPIXEL_BITS, tie_rule: str = "top-left") -> np.ndarray:
+    """Render a scene to (height, width, 4) uint8 with row 0 the bottom row."""
+    if tie_rule not in TIE_RULES:
+        raise ValueError(f"tie_rule {tie_rule!r}; allowed values: {', '.join(TIE_RULES)}")
+    lines, tris, layout = window_primitives(scene, subpixel_bits)
+    pixel, depth, color, order = [], [], [], []
+    for prims, (index, xy, weights) in (
+            (lines, _line_fragments(scene, lines, subpixel_bits)),
+            (tris, triangle_fragments(tris.vertices, subpixel_bits, scene.width, scene.height, tie_rule))):
+        if len(index) == 0:
+            continue
+        pixel.append(xy[:, 1] * scene.width + xy[:, 0])
+        depth.append(np.einsum("nk,nk->n", weights, prims.window[index, :, 2]))  # linear in window space
+        color.append(_fragment_colors(scene, prims, layout, index, weights))
+        order.append(prims.order[index])
+    if not pixel:
+        return compose(scene.width, scene.height, scene.clear_color, np.zeros(0, np.int64), np.zeros(0),
+                       np.zeros((0, 4), np.int64), np.zeros(0, np.int64), scene.blend, scene.depth_test)
+    return compose(scene.width, scene.height, scene.clear_color, np.concatenate(pixel), np.concatenate(depth),
+                   to_unorm8(np.concatenate(color)), np.concatenate(order), scene.blend, scene.depth_test)
+
+
+class ReferenceBackend:
+    """The reference as a backend, so it is run, compared and reported like every other implementation."""
+
+    def __init__(self, subpixel_bits: int = DEFAULT_SUBPIXEL_BITS, tie_rule: str = "top-left"):
+        self.subpixel_bits = subpixel_bits
+        self.tie_rule = tie_rule
+        self.name = "reference" if subpixel_bits == DEFAULT_SUBPIXEL_BITS else f"reference-{subpixel_bits}bit"
+
+    def describe(self) -> BackendInfo:
+        from .. import __version__
+        return BackendInfo(name=self.name, kind="reference", vendor="glconform", renderer="spec-exact reference",
+                           version=__version__, subpixel_bits=self.subpixel_bits, features=frozenset(FEATURES),
+                           notes=f"tie rule {self.tie_rule}")
+
+    def render(self, scene: Scene) -> np.ndarray:
+        return render(scene, self.subpixel_bits, self.tie_rule)
+
+    def close(self) -> None:
+        pass
