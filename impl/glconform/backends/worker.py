@@ -1,0 +1,260 @@
+"""Process isolation for GL backends: one spawned worker process per backend, reused across scenes.
+
+Why a process: PyOpenGL chooses its platform (osmesa, egl, ...) once per process from PYOPENGL_PLATFORM, Mesa picks
+its driver from GALLIUM_DRIVER, and a driver can crash or hang. The worker sets those variables before anything
+imports PyOpenGL, builds the backend's renderer there, and answers one scene at a time. A crash (any signal), a hang
+past the per-scene timeout, or an exception in the worker becomes a BackendError for that scene whose message names
+the exit signal, the traceback and the tail of the worker's stderr; the next scene starts a fresh worker.
+
+The child side knows nothing of this module's parent half: a renderer is any object made by a factory named
+"package.module:callable" (called with the spec's JSON options) that has
+    info() -> dict          vendor, renderer, version, subpixel_bits, features (list), notes
+    render(scene) -> array  (H, W, 4) uint8, row 0 = bottom
+    close() -> None
+Scenes travel to the child as JSON dicts (scene_to_dict), images come back as raw bytes.
+"""
+
+from __future__ import annotations
+
+import faulthandler
+import importlib
+import json
+import multiprocessing
+import os
+import signal
+import sys
+import tempfile
+import traceback
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..scene import Scene, scene_from_dict, scene_to_dict
+from .base import BackendError, BackendInfo, check_image, missing_features
+
+STDERR_TAIL_BYTES = 4000
+
+
+@dataclass(frozen=True)
+class WorkerSpec:
+    """What to run in the worker: the renderer factory, its options and the environment it needs."""
+
+    name: str
+    renderer: str  # "package.module:callable", imported in the child after `env` is set
+    options: dict = field(default_factory=dict)  # JSON-able keyword arguments of the factory
+    env: dict = field(default_factory=dict)  # set before the renderer module is imported
+    kind: str = "gl"
+    scene_timeout: float = 120.0  # seconds one scene may take (softpipe on an 8192^2 viewport is slow)
+    start_timeout: float = 60.0  # seconds for the worker to start and create its context
+
+
+class WorkerBackend:
+    """The parent-side half: implements the Backend protocol by talking to the worker process."""
+
+    def __init__(self, spec: WorkerSpec):
+        self.spec = spec
+        self.name = spec.name
+        self._ctx = multiprocessing.get_context("spawn")
+        self._proc = None
+        self._conn = None
+        self._stderr_path: str | None = None
+        self._info: BackendInfo | None = None
+        self.restarts = 0  # workers started after the first (crash or hang recovery), for reports and tests
+
+    # -- Backend protocol ------------------------------------------------------------------------------------------
+
+    def describe(self) -> BackendInfo:
+        """GL strings and features as the worker's context reports them (cached; starts the worker once)."""
+        if self._info is None:
+            self._start()
+        return self._info
+
+    def render(self, scene: Scene) -> np.ndarray:
+        info = self.describe()
+        missing = missing_features(info, scene)
+        if missing:  # the caller should have skipped the scene; never draw it some other way
+            raise BackendError(f"{self.name} does not support {', '.join(missing)} (scene {scene.id})")
+        if not self._alive():
+            self._start()
+        mark = self._stderr_size()
+        try:
+            self._conn.send_bytes(json.dumps({"op": "render", "scene": scene_to_dict(scene)}).encode())
+        except (BrokenPipeError, OSError) as e:
+            self._fail(f"could not send scene {scene.id} to the worker: {e}", mark)
+        if not self._conn.poll(self.spec.scene_timeout):
+            self._kill()
+            raise BackendError(f"{self.name}: scene {scene.id} did not finish within {self.spec.scene_timeout:g} s; "
+                               f"worker killed and restarted for the next scene{self._tail(mark)}")
+        reply = self._receive(f"rendering scene {scene.id}", mark)
+        if reply[0] == "error":
+            raise BackendError(f"{self.name}: scene {scene.id}: {reply[1]}{self._tail(mark)}")
+        _, width, height, pixels = reply
+        image = np.frombuffer(pixels, dtype=np.uint8).reshape(height, width, 4).copy()
+        return check_image(image, scene, self.name)
+
+    def close(self) -> None:
+        if self._conn is not None and self._alive():
+            try:
+                self._conn.send_bytes(json.dumps({"op": "close"}).encode())
+                self._proc.join(5.0)
+            except (BrokenPipeError, OSError):
+                pass
+        self._kill()
+        if self._stderr_path is not None:
+            try:
+                os.unlink(self._stderr_path)
+            except OSError:
+                pass
+            self._stderr_path = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def __del__(self):
+        try:
+            self._kill()
+        except Exception:
+            pass
+
+    # -- process management ----------------------------------------------------------------------------------------
+
+    def _alive(self) -> bool:
+        return self._proc is not None and self._proc.is_alive()
+
+    def _start(self) -> None:
+        if self._proc is not None:
+            self._kill()
+            self.restarts += 1
+        if self._stderr_path is None:
+            fd, self._stderr_path = tempfile.mkstemp(prefix=f"glconform-{self.name.replace('/', '_')}-",
+                                                     suffix=".stderr")
+            os.close(fd)
+        mark = self._stderr_size()
+        parent_conn, child_conn = self._ctx.Pipe(duplex=True)
+        spec = {"name": self.spec.name, "renderer": self.spec.renderer, "options": self.spec.options,
+                "env": self.spec.env}
+        proc = self._ctx.Process(target=child_main, args=(child_conn, json.dumps(spec), self._stderr_path),
+                                 name=f"glconform-{self.name}", daemon=True)
+        proc.start()
+        child_conn.close()  # so that the worker's death reads as EOF here
+        self._proc, self._conn = proc, parent_conn
+        if not parent_conn.poll(self.spec.start_timeout):
+            self._kill()
+            raise BackendError(f"{self.name}: worker did not start within {self.spec.start_timeout:g} s"
+                               f"{self._tail(mark)}")
+        reply = self._receive("starting", mark)
+        if reply[0] == "error":
+            self._kill()
+            raise BackendError(f"{self.name}: worker could not start: {reply[1]}{self._tail(mark)}")
+        info = dict(reply[1])
+        info.update(name=self.name, kind=self.spec.kind)
+        self._info = BackendInfo.from_dict(info)
+
+    def _receive(self, doing: str, mark: int):
+        try:
+            return self._conn.recv()
+        except (EOFError, OSError, ConnectionError):
+            self._fail(f"worker died while {doing}", mark)
+
+    def _fail(self, what: str, mark: int):
+        self._proc.join(5.0)
+        code = self._proc.exitcode
+        self._kill()
+        raise BackendError(f"{self.name}: {what} ({describe_exit(code)}); restarted for the next scene"
+                           f"{self._tail(mark)}")
+
+    def _kill(self) -> None:
+        if self._conn is not None:
+            self._conn.close()
+            self._conn = None
+        if self._proc is not None:
+            if self._proc.is_alive():
+                self._proc.kill()
+            self._proc.join(5.0)
+            self._proc = None
+
+    def _stderr_size(self) -> int:
+        try:
+            return os.path.getsize(self._stderr_path) if self._stderr_path else 0
+        except OSError:
+            return 0
+
+    def _tail(self, mark: int) -> str:
+        """What the worker wrote to stderr since `mark` (last STDERR_TAIL_BYTES), as a message suffix."""
+        if not self._stderr_path:
+            return ""
+        try:
+            with open(self._stderr_path, "rb") as f:
+                f.seek(max(mark, self._stderr_size() - STDERR_TAIL_BYTES))
+                text = f.read().decode("utf-8", "replace").strip()
+        except OSError:
+            return ""
+        return f"\n--- worker stderr (tail) ---\n{text}" if text else ""
+
+
+def describe_exit(code: int | None) -> str:
+    """multiprocessing's exit code in words: a negative code is the signal that ended the process."""
+    if code is None:
+        return "still running"
+    if code < 0:
+        try:
+            return f"killed by signal {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exit status {code}"
+
+
+# -- the child ---------------------------------------------------------------------------------------------------------
+
+def child_main(conn, spec_json: str, stderr_path: str) -> None:
+    """Entry point of the worker process (spawn start method: a fresh interpreter)."""
+    spec = json.loads(spec_json)
+    # Driver messages go to file descriptor 2 directly: capture them at the descriptor, not only sys.stderr.
+    fd = os.open(stderr_path, os.O_WRONLY | os.O_APPEND)
+    os.dup2(fd, 2)
+    os.close(fd)
+    faulthandler.enable()  # a segfault or abort prints the Python stack to the captured stderr
+    platform = spec["env"].get("PYOPENGL_PLATFORM")
+    if platform and "OpenGL" in sys.modules and os.environ.get("PYOPENGL_PLATFORM") != platform:
+        conn.send(("error", f"PyOpenGL was imported before PYOPENGL_PLATFORM={platform} could be set "
+                            f"(imported by the main module {sys.modules['__main__'].__file__!r}?)"))
+        return
+    os.environ.update(spec["env"])
+    try:
+        module_name, _, attr = spec["renderer"].partition(":")
+        factory = getattr(importlib.import_module(module_name), attr)
+        renderer = factory(**spec["options"])
+        info = dict(renderer.info())
+        info["features"] = sorted(info.get("features", ()))
+    except BaseException as e:  # noqa: BLE001 - every failure must reach the parent as text
+        conn.send(("error", _exception_text(e)))
+        return
+    conn.send(("ready", info))
+    while True:
+        try:
+            request = json.loads(conn.recv_bytes())
+        except (EOFError, OSError):
+            break  # the parent went away
+        if request["op"] == "close":
+            break
+        try:
+            scene = scene_from_dict(request["scene"])
+            image = np.ascontiguousarray(renderer.render(scene), dtype=np.uint8)
+            if image.ndim != 3 or image.shape[2] != 4:
+                raise BackendError(f"renderer returned shape {image.shape}; expected (height, width, 4)")
+            reply = ("image", image.shape[1], image.shape[0], image.tobytes())
+        except BaseException as e:  # noqa: BLE001
+            reply = ("error", _exception_text(e))
+        conn.send(reply)
+    try:
+        renderer.close()
+    except Exception:
+        pass
+
+
+def _exception_text(e: BaseException) -> str:
+    """The exception on one line, then its traceback (the first line is what reports show)."""
+    return f"{type(e).__name__}: {e}\n{''.join(traceback.format_exception(e)).rstrip()}"
