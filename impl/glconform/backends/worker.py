@@ -207,6 +207,54 @@ def describe_exit(code: int | None) -> str:
     return f"exit status {code}"
 
 
+def call_in_worker(target: str, env: dict, timeout: float = 60.0, **kwargs):
+    """Call "package.module:function"(**kwargs) once in a fresh spawned process with `env` set first, and return
+    its JSON-able result. For probes (e.g. which EGL devices exist) that must not touch this process's PyOpenGL."""
+    ctx = multiprocessing.get_context("spawn")
+    fd, stderr_path = tempfile.mkstemp(prefix="glconform-probe-", suffix=".stderr")
+    os.close(fd)
+    parent_conn, child_conn = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_call_child, args=(child_conn, target, json.dumps(env), json.dumps(kwargs), stderr_path),
+                       name=f"glconform-probe-{target}", daemon=True)
+    try:
+        proc.start()
+        child_conn.close()
+        if not parent_conn.poll(timeout):
+            raise BackendError(f"{target} did not answer within {timeout:g} s")
+        try:
+            status, value = parent_conn.recv()
+        except (EOFError, OSError):
+            proc.join(5.0)
+            raise BackendError(f"{target} died ({describe_exit(proc.exitcode)})") from None
+        if status == "error":
+            raise BackendError(f"{target}: {value}")
+        return json.loads(value)
+    except BackendError as e:
+        with open(stderr_path, "rb") as f:
+            tail = f.read()[-STDERR_TAIL_BYTES:].decode("utf-8", "replace").strip()
+        raise BackendError(f"{e}\n--- worker stderr (tail) ---\n{tail}" if tail else str(e)) from None
+    finally:
+        parent_conn.close()
+        if proc.is_alive():
+            proc.kill()
+        proc.join(5.0)
+        os.unlink(stderr_path)
+
+
+def _call_child(conn, target: str, env_json: str, kwargs_json: str, stderr_path: str) -> None:
+    fd = os.open(stderr_path, os.O_WRONLY | os.O_APPEND)
+    os.dup2(fd, 2)
+    os.close(fd)
+    faulthandler.enable()
+    os.environ.update(json.loads(env_json))
+    try:
+        module_name, _, attr = target.partition(":")
+        result = getattr(importlib.import_module(module_name), attr)(**json.loads(kwargs_json))
+        conn.send(("ok", json.dumps(result)))
+    except BaseException as e:  # noqa: BLE001
+        conn.send(("error", _exception_text(e)))
+
+
 # -- the child ---------------------------------------------------------------------------------------------------------
 
 def child_main(conn, spec_json: str, stderr_path: str) -> None:
