@@ -1,0 +1,475 @@
+"""The process adapter: any executable that speaks the glconform adapter protocol, version 1, is a backend.
+
+The protocol is specified in docs/adapter-protocol.md. In short: the scene goes to the program's stdin as JSON (the
+shipped schema), one image comes back on stdout (PNG, or raw RGBA8 after a 16-byte `GLCR` header, rows bottom-up);
+`PROGRAM --describe` prints what the program is; `PROGRAM --serve` renders many scenes in one process, one JSON line
+in, one length-prefixed reply out. Every way a program can misbehave becomes a BackendError that quotes its stderr.
+Nothing goes through a shell: the command is always an argument list.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import selectors
+import signal
+import struct
+import subprocess
+import tempfile
+import threading
+import time
+import zlib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..scene import Scene, scene_from_dict, scene_to_dict
+from ..scene.features import FEATURES
+from ..scene.model import MAX_VIEWPORT
+from .base import BackendError, BackendInfo, BackendUnavailable, check_image
+
+PROTOCOL_VERSION = 1
+
+RAW_MAGIC = b"GLCR"          # raw RGBA8 image: magic, uint32 version, uint32 width, uint32 height (little-endian)
+RAW_HEADER = struct.Struct("<4sIII")
+RAW_VERSION = 1
+ERROR_MAGIC = b"GLCE"        # serve-mode error reply: magic, then a UTF-8 message
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+REPLY_LENGTH = struct.Struct("<Q")  # serve-mode reply prefix: payload length, uint64 little-endian
+
+DEFAULT_TIMEOUT_S = 30.0
+DESCRIBE_TIMEOUT_S = 10.0
+STDERR_KEEP = 64 * 1024      # bytes of a server's stderr kept in memory
+STDERR_TAIL_LINES = 20
+STDERR_TAIL_CHARS = 2000
+
+DESCRIBE_FIELDS = ("protocol", "name", "vendor", "renderer", "version", "subpixel_bits", "features", "serve", "notes")
+
+
+def stderr_tail(data: bytes) -> str:
+    """The last lines of a program's stderr, for error messages."""
+    text = data.decode("utf-8", errors="replace").rstrip()
+    if not text:
+        return "stderr: (empty)"
+    lines = text.splitlines()[-STDERR_TAIL_LINES:]
+    tail = "\n".join(lines)[-STDERR_TAIL_CHARS:]
+    return "stderr (last lines):\n" + "\n".join("  | " + line for line in tail.splitlines())
+
+
+def exit_reason(returncode: int) -> str:
+    if returncode < 0:
+        try:
+            name = signal.Signals(-returncode).name
+        except ValueError:
+            name = "unknown signal"
+        return f"was killed by signal {-returncode} ({name})"
+    return f"exited with status {returncode}"
+
+
+def scene_request(scene: Scene) -> bytes:
+    """The scene as one line of compact JSON, in canonical form (every vector at full size, every field present)."""
+    canonical = scene_to_dict(scene_from_dict(scene_to_dict(scene)))
+    return json.dumps(canonical, separators=(",", ":"), allow_nan=False).encode("utf-8") + b"\n"
+
+
+# ---------------------------------------------------------------------------------------------------- images
+
+
+def _check_png_chunks(data: bytes) -> str | None:
+    """Why a PNG byte string is not a complete PNG (None: every chunk is whole, its CRC right, and IEND present)."""
+    pos = len(PNG_SIGNATURE)
+    while True:
+        if pos + 8 > len(data):
+            return f"truncated PNG: ends after {len(data)} bytes without an IEND chunk"
+        length, kind = struct.unpack(">I4s", data[pos:pos + 8])
+        end = pos + 8 + length + 4
+        if end > len(data):
+            return (f"truncated PNG: chunk {kind.decode('latin-1')!r} at byte {pos} needs {end} bytes, "
+                    f"got {len(data)}")
+        crc = struct.unpack(">I", data[end - 4:end])[0]
+        if zlib.crc32(data[pos + 4:end - 4]) != crc:
+            return f"corrupt PNG: bad CRC in chunk {kind.decode('latin-1')!r} at byte {pos}"
+        pos = end
+        if kind == b"IEND":
+            return None if pos == len(data) else f"{len(data) - pos} bytes after the PNG's IEND chunk"
+
+
+def _decode_png(data: bytes) -> np.ndarray:
+    from ..imagefile import ImageFileError, read_image  # the one place that reads image files and flips rows
+    problem = _check_png_chunks(data)
+    if problem:
+        raise BackendError(problem)
+    fd, name = tempfile.mkstemp(suffix=".png", prefix="glconform-exec-")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        image, _ = read_image(name)
+    except ImageFileError as e:
+        raise BackendError(f"undecodable PNG ({str(e).split(': ', 1)[-1]})") from None
+    finally:
+        os.unlink(name)
+    return image
+
+
+def _decode_raw(data: bytes, scene: Scene) -> np.ndarray:
+    if len(data) < RAW_HEADER.size:
+        raise BackendError(f"truncated GLCR header: {len(data)} of {RAW_HEADER.size} bytes")
+    _, version, width, height = RAW_HEADER.unpack_from(data)
+    if version != RAW_VERSION:
+        raise BackendError(f"GLCR image version {version}; this glconform reads version {RAW_VERSION}")
+    if (width, height) != (scene.width, scene.height):
+        raise BackendError(f"image of {width}x{height}; the scene is {scene.width}x{scene.height}")
+    want = width * height * 4
+    got = len(data) - RAW_HEADER.size
+    if got < want:
+        raise BackendError(f"truncated GLCR image: {got} of {want} pixel bytes ({width}x{height} RGBA8)")
+    if got > want:
+        raise BackendError(f"{got - want} bytes after the GLCR image's {want} pixel bytes")
+    # Rows are bottom-up on the wire, as in glconform's arrays: no flip.
+    return np.frombuffer(data, np.uint8, want, RAW_HEADER.size).reshape(height, width, 4).copy()
+
+
+def decode_image(data: bytes, scene: Scene, who: str) -> np.ndarray:
+    """Turn a program's output (PNG, GLCR raw image, or GLCE error reply) into an image of the scene's size."""
+    if not data:
+        raise BackendError(f"{who} wrote no image (0 bytes)")
+    if data.startswith(ERROR_MAGIC):
+        message = data[len(ERROR_MAGIC):].decode("utf-8", errors="replace").strip() or "(no message)"
+        raise BackendError(f"{who} reported an error: {message}")
+    try:
+        if data.startswith(RAW_MAGIC):
+            image = _decode_raw(data, scene)
+        elif data.startswith(PNG_SIGNATURE):
+            image = _decode_png(data)
+        else:
+            raise BackendError(f"not an image: output starts with {data[:24]!r} "
+                               f"(expected a PNG, a GLCR raw image or a GLCE error reply)")
+    except BackendError as e:
+        raise BackendError(f"{who}: {e}") from None
+    return check_image(image, scene, who)
+
+
+def max_reply_bytes(scene: Scene) -> int:
+    """A bound no honest reply exceeds (raw size, twice over for PNG worst cases, plus slack)."""
+    return 2 * scene.width * scene.height * 4 + (1 << 20)
+
+
+# ---------------------------------------------------------------------------------------------------- processes
+
+
+def _kill_group(proc: subprocess.Popen) -> None:
+    """Kill the program and anything it started (it runs in its own session, so its pid is its group id)."""
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
+    try:
+        proc.kill()
+    except ProcessLookupError:
+        pass
+
+
+def run_once(argv: list[str], stdin: bytes, timeout: float) -> tuple[int, bytes, bytes]:
+    """Run a program to completion; returns (returncode, stdout, stderr). Raises TimeoutError after killing it."""
+    proc = subprocess.Popen(argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            start_new_session=True)
+    try:
+        out, err = proc.communicate(stdin, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        _kill_group(proc)
+        try:
+            out, err = proc.communicate(timeout=5)
+        except subprocess.TimeoutExpired:  # a descendant that escaped the group still holds the pipes
+            out, err = b"", b""
+        raise TimeoutError(err) from None
+    return proc.returncode, out, err
+
+
+class _StderrCollector(threading.Thread):
+    """Drains a server's stderr so it can never block on a full pipe; keeps the last STDERR_KEEP bytes."""
+
+    def __init__(self, stream):
+        super().__init__(daemon=True)
+        self.stream = stream
+        self.lock = threading.Lock()
+        self.data = bytearray()
+        self.total = 0  # bytes seen so far, to cut out what one request produced
+
+    def run(self):
+        fd = self.stream.fileno()
+        while chunk := os.read(fd, 65536):
+            with self.lock:
+                self.data += chunk
+                self.total += len(chunk)
+                del self.data[:-STDERR_KEEP]
+
+    def since(self, mark: int) -> bytes:
+        with self.lock:
+            keep = self.total - mark
+            return bytes(self.data[-keep:]) if keep > 0 else b""
+
+
+class ServerDied(Exception):
+    """The server exited, was killed or desynchronized; it must be restarted for the next scene."""
+
+
+@dataclass
+class _Server:
+    """One `PROGRAM --serve` process and the exchange of one request for one reply."""
+
+    argv: list[str]
+    proc: subprocess.Popen = field(init=False)
+    stderr: _StderrCollector = field(init=False)
+
+    def __post_init__(self):
+        self.proc = subprocess.Popen(self.argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                     stderr=subprocess.PIPE, start_new_session=True, bufsize=0)
+        self.stderr = _StderrCollector(self.proc.stderr)
+        self.stderr.start()
+        os.set_blocking(self.proc.stdin.fileno(), False)
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def exchange(self, request: bytes, timeout: float, limit: int) -> bytes:
+        """Send one request line, return the reply payload. Raises TimeoutError or ServerDied(reason)."""
+        deadline = time.monotonic() + timeout
+        stdin, stdout = self.proc.stdin.fileno(), self.proc.stdout.fileno()
+        pending = memoryview(request)
+        received = bytearray()
+        need: int | None = None  # total bytes of prefix + payload, once the prefix is in
+        with selectors.DefaultSelector() as sel:
+            sel.register(stdin, selectors.EVENT_WRITE)
+            sel.register(stdout, selectors.EVENT_READ)
+            while True:
+                if need is None and len(received) >= REPLY_LENGTH.size:
+                    length = REPLY_LENGTH.unpack_from(received)[0]
+                    if length > limit:
+                        raise ServerDied(f"sent a length prefix of {length} bytes, more than any image of this "
+                                         f"scene ({limit}): not a length-prefixed reply (it starts with "
+                                         f"{bytes(received[:16])!r})")
+                    need = REPLY_LENGTH.size + length
+                if need is not None and len(received) >= need:
+                    break
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    raise TimeoutError
+                for key, _ in sel.select(left):
+                    if key.fd == stdin:
+                        try:
+                            pending = pending[os.write(stdin, pending):]
+                        except BrokenPipeError:
+                            raise ServerDied(self._gone("closed its stdin before reading the request")) from None
+                        if not pending:
+                            sel.unregister(stdin)
+                    else:
+                        chunk = os.read(stdout, 1 << 20)
+                        if not chunk:
+                            got = f"{len(received)} of {need}" if need is not None else f"{len(received)}"
+                            raise ServerDied(self._gone(f"closed its stdout after {got} reply bytes"))
+                        received += chunk
+        if len(received) > need:
+            raise ServerDied(f"wrote {len(received) - need} bytes more than its "
+                             f"{need - REPLY_LENGTH.size}-byte reply announced")
+        return bytes(received[REPLY_LENGTH.size:need])
+
+    def _gone(self, what: str) -> str:
+        try:
+            rc = self.proc.wait(timeout=2)
+        except subprocess.TimeoutExpired:
+            return what
+        return f"{what}; it {exit_reason(rc)}"
+
+    def stop(self, grace: float = 2.0) -> None:
+        try:
+            self.proc.stdin.close()
+        except OSError:
+            pass
+        try:
+            self.proc.wait(timeout=grace)
+        except subprocess.TimeoutExpired:
+            _kill_group(self.proc)
+            self.proc.wait()
+        self.stderr.join(timeout=1)
+        self.proc.stdout.close()
+
+    def kill(self) -> None:
+        _kill_group(self.proc)
+        self.stop(grace=1.0)
+
+
+# ---------------------------------------------------------------------------------------------------- describe
+
+
+def parse_describe(data: dict, who: str) -> tuple[dict, bool]:
+    """Validate `--describe` output; returns (BackendInfo fields, serve). Errors name the field and allowed values."""
+    if not isinstance(data, dict):
+        raise BackendUnavailable(f"{who} --describe printed {type(data).__name__}; expected a JSON object")
+    unknown = sorted(set(data) - set(DESCRIBE_FIELDS))
+    if unknown:
+        raise BackendUnavailable(f"{who} --describe: unknown field(s) {', '.join(unknown)}; "
+                                 f"allowed: {', '.join(DESCRIBE_FIELDS)}")
+    protocol = data.get("protocol", PROTOCOL_VERSION)
+    if protocol != PROTOCOL_VERSION:
+        raise BackendUnavailable(f"{who} --describe: protocol {protocol!r}; this glconform speaks "
+                                 f"protocol {PROTOCOL_VERSION}")
+    info: dict = {}
+    for key in ("name", "vendor", "renderer", "version", "notes"):
+        if key in data:
+            if not isinstance(data[key], str):
+                raise BackendUnavailable(f"{who} --describe: field {key} must be a string, got {data[key]!r}")
+            info[key] = data[key]
+    if "subpixel_bits" in data:
+        bits = data["subpixel_bits"]
+        if isinstance(bits, bool) or not isinstance(bits, int) or not 0 <= bits <= 24:
+            raise BackendUnavailable(f"{who} --describe: field subpixel_bits must be an integer 0 to 24, "
+                                     f"got {bits!r}")
+        info["subpixel_bits"] = bits
+    if "features" in data:
+        features = data["features"]
+        if not isinstance(features, list) or not all(isinstance(f, str) for f in features):
+            raise BackendUnavailable(f"{who} --describe: field features must be a list of strings, got {features!r}")
+        bad = sorted(set(features) - set(FEATURES))
+        if bad:
+            raise BackendUnavailable(f"{who} --describe: unknown feature(s) {', '.join(bad)}; "
+                                     f"allowed: {', '.join(FEATURES)}")
+        info["features"] = frozenset(features)
+    serve = data.get("serve", False)
+    if not isinstance(serve, bool):
+        raise BackendUnavailable(f"{who} --describe: field serve must be true or false, got {serve!r}")
+    return info, serve
+
+
+# ---------------------------------------------------------------------------------------------------- backend
+
+
+class ExecBackend:
+    """A backend that runs an external program per the adapter protocol (one process per scene, or a server)."""
+
+    def __init__(self, argv: list[str], *, timeout: float = DEFAULT_TIMEOUT_S,
+                 describe_timeout: float = DESCRIBE_TIMEOUT_S, serve: bool | None = None):
+        """argv: the program and its arguments (no shell). serve: None follows --describe; True/False forces."""
+        if not argv:
+            raise BackendUnavailable("exec backend: no program given; expected exec:PATH [ARGS]")
+        if not (isinstance(timeout, (int, float)) and math.isfinite(timeout) and timeout > 0):
+            raise ValueError(f"timeout must be a positive number of seconds, got {timeout!r}")
+        self.argv = list(argv)
+        self.timeout = float(timeout)
+        self.who = Path(self.argv[0]).name
+        self._info, described_serve = self._describe(describe_timeout)
+        self.serve = described_serve if serve is None else serve
+        self.name = self._info.name
+        self._server: _Server | None = None
+        self._closed = False
+
+    # -- describe
+
+    def _describe(self, timeout: float) -> tuple[BackendInfo, bool]:
+        command = self.argv + ["--describe"]
+        try:
+            rc, out, err = run_once(command, b"", timeout)
+        except FileNotFoundError:
+            raise BackendUnavailable(f"exec backend: no such program {self.argv[0]!r}") from None
+        except PermissionError:
+            raise BackendUnavailable(f"exec backend: {self.argv[0]!r} is not executable",
+                                     f"chmod +x {self.argv[0]}") from None
+        except OSError as e:
+            raise BackendUnavailable(f"exec backend: cannot start {self.argv[0]!r}: {e.strerror}") from None
+        except TimeoutError as e:
+            raise BackendUnavailable(f"{self.who} --describe did not finish within {timeout:g} s; "
+                                     f"{stderr_tail(e.args[0] if e.args else b'')}") from None
+        fields: dict = {"name": self.who}
+        serve = False
+        notes = [f"command: {' '.join(self.argv)}"]
+        if rc != 0:
+            # --describe is optional: without it the program is tried on every feature, one process per scene.
+            notes.append(f"--describe {exit_reason(rc)}; defaults used")
+        else:
+            try:
+                data = json.loads(out.decode("utf-8"))
+            except (UnicodeDecodeError, json.JSONDecodeError) as e:
+                raise BackendUnavailable(f"{self.who} --describe printed no JSON object ({e}); output starts "
+                                         f"with {out[:40]!r}; {stderr_tail(err)}") from None
+            described, serve = parse_describe(data, self.who)
+            fields.update(described)
+        fields.setdefault("features", frozenset(FEATURES))
+        if fields.get("notes"):
+            notes.insert(0, fields.pop("notes"))
+        fields["notes"] = "; ".join(notes)
+        return BackendInfo(kind="exec", **fields), serve
+
+    def describe(self) -> BackendInfo:
+        mode = "serve" if self.serve else "one process per scene"
+        return BackendInfo.from_dict({**self._info.to_dict(), "notes": f"{self._info.notes}; mode: {mode}"})
+
+    # -- render
+
+    def render(self, scene: Scene) -> np.ndarray:
+        if self._closed:
+            raise BackendError(f"{self.who}: backend is closed")
+        if scene.width > MAX_VIEWPORT or scene.height > MAX_VIEWPORT:  # pragma: no cover - the scene model checks
+            raise BackendError(f"{self.who}: scene too large")
+        request = scene_request(scene)
+        return self._render_served(scene, request) if self.serve else self._render_once(scene, request)
+
+    def _render_once(self, scene: Scene, request: bytes) -> np.ndarray:
+        try:
+            rc, out, err = run_once(self.argv, request, self.timeout)
+        except TimeoutError as e:
+            raise BackendError(f"{self.who} timed out after {self.timeout:g} s on scene {scene.id}; "
+                               f"{stderr_tail(e.args[0] if e.args else b'')}") from None
+        except OSError as e:
+            raise BackendError(f"{self.who}: cannot start: {e.strerror or e}") from None
+        if rc != 0:
+            raise BackendError(f"{self.who} {exit_reason(rc)} on scene {scene.id}; {stderr_tail(err)}")
+        try:
+            return decode_image(out, scene, self.who)
+        except BackendError as e:
+            raise BackendError(f"{e} (scene {scene.id}); {stderr_tail(err)}") from None
+
+    def _render_served(self, scene: Scene, request: bytes) -> np.ndarray:
+        if self._server is not None and not self._server.alive():
+            self._drop_server(kill=False)  # it died after its last reply: restart it
+        if self._server is None:
+            try:
+                self._server = _Server(self.argv + ["--serve"])
+            except OSError as e:
+                raise BackendError(f"{self.who} --serve: cannot start: {e.strerror or e}") from None
+        server = self._server
+        mark = server.stderr.total
+        try:
+            payload = server.exchange(request, self.timeout, max_reply_bytes(scene))
+        except TimeoutError:
+            self._drop_server(kill=True)
+            raise BackendError(f"{self.who} --serve timed out after {self.timeout:g} s on scene {scene.id} "
+                               f"(server killed; restarted for the next scene); "
+                               f"{stderr_tail(server.stderr.since(mark))}") from None
+        except ServerDied as e:
+            self._drop_server(kill=True)
+            raise BackendError(f"{self.who} --serve {e} on scene {scene.id} (restarted for the next scene); "
+                               f"{stderr_tail(server.stderr.since(mark))}") from None
+        try:
+            return decode_image(payload, scene, self.who)
+        except BackendError as e:
+            time.sleep(0.05)  # let the collector catch what the server logged with its error reply
+            raise BackendError(f"{e} (scene {scene.id}); {stderr_tail(server.stderr.since(mark))}") from None
+
+    def _drop_server(self, kill: bool) -> None:
+        server, self._server = self._server, None
+        if server is not None:
+            server.kill() if kill else server.stop(grace=1.0)
+
+    def close(self) -> None:
+        self._closed = True
+        self._drop_server(kill=False)
+
+    def __enter__(self) -> "ExecBackend":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        return f"ExecBackend({self.argv!r}, serve={self.serve})"
