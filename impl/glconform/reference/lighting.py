@@ -1,0 +1,239 @@
+"""Fixed-function lighting of the reference: the lighting equation of GL 2.1 section 2.14.1.
+
+Everything is evaluated in eye coordinates, in float64, for all vertices (or fragments) at once; the only Python loop
+runs over the at most eight lights. `a (.) b` below means max(a . b, 0), as in the specification.
+
+    c_pri = e_cm + a_cm*a_cs + sum_i att_i*spot_i*(a_cm*a_cli + (n (.) VP_i)*d_cm*d_cli + f_i*(n (.) h_i)^s_rm*s_cm*s_cli)
+
+With SEPARATE_SPECULAR_COLOR the specular terms form c_sec instead (2.14.1, "colour sum").
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..scene import Lighting, Material, SceneError
+
+_EYE = np.array([0.0, 0.0, 0.0, 1.0])  # the viewer of a local-viewer model sits at the eye-space origin
+_INFINITE_VIEWER = np.array([0.0, 0.0, 1.0])  # VP_e when LIGHT_MODEL_LOCAL_VIEWER is false
+
+
+@dataclass(frozen=True, eq=False)
+class EyeLight:
+    """One enabled light resolved to eye coordinates (what GL stores when glLight is called, 2.14.2)."""
+
+    index: int
+    position: np.ndarray  # (4,) homogeneous eye position; w = 0 is a directional light
+    spot_direction: np.ndarray  # (3,) eye-space direction, as transformed (not normalized)
+    ambient: np.ndarray  # (4,) a_cli
+    diffuse: np.ndarray  # (4,) d_cli
+    specular: np.ndarray  # (4,) s_cli
+    spot_exponent: float
+    spot_cutoff: float  # degrees; 180 means no spot
+    spot_cos_cutoff: float
+    attenuation: tuple[float, float, float]  # k0, k1, k2
+
+    @property
+    def positional(self) -> bool:
+        return bool(self.position[3] != 0.0)
+
+    @property
+    def is_spot(self) -> bool:
+        return self.spot_cutoff != 180.0
+
+
+def cos_degrees(angle: float) -> float:
+    """cos of an angle in degrees, exact where the true value is rational.
+
+    By Niven's theorem the only rational cosines of rational degree angles in [0, 90] are 1, 1/2 and 0 (at 0, 60 and
+    90 degrees). math.cos(math.radians(60)) is 0.5000000000000001, which would turn "exactly at the cutoff" into
+    "outside"; the exact values keep the spot test's >= meaningful there.
+    """
+    exact = {0.0: 1.0, 60.0: 0.5, 90.0: 0.0}
+    return exact.get(float(angle), math.cos(math.radians(angle)))
+
+
+def _normalize(v: np.ndarray) -> np.ndarray:
+    """Unit vectors along the last axis; zero vectors stay zero (no direction, so no lighting term, never NaN)."""
+    length = np.sqrt(np.sum(v * v, axis=-1, keepdims=True))
+    return np.divide(v, length, out=np.zeros_like(v), where=length > 0)
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.sum(a * b, axis=-1)
+
+
+def _toward(points: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The spec's vector P1P2 from each of `points` (N,4) to `target` (4,), before normalization, and whether the
+    point is finite (w != 0).
+
+    2.14.1: with both w non-zero it is P2/w2 - P1/w1; with only P2 at infinity it is P2's direction; with only P1 at
+    infinity it is minus P1's direction; with both at infinity it is P2 - P1 (as directions).
+    """
+    w = points[:, 3:4]
+    finite = w != 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        p1 = np.where(finite, points[:, :3] / np.where(finite, w, 1.0), 0.0)
+    if target[3] != 0.0:
+        p2 = target[:3] / target[3]
+        vec = np.where(finite, p2 - p1, -points[:, :3])
+    else:
+        vec = np.where(finite, target[:3], target[:3] - points[:, :3])
+    return vec, finite[:, 0]
+
+
+def eye_normals(lighting: Lighting, modelview: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """Object-space normals (N,3) to eye space (2.11.3): n' = n M_u^-1 (row vector; the inverse transpose of the
+    upper-left 3x3 M_u), then GL_RESCALE_NORMAL's factor, then GL_NORMALIZE. With neither, the length is kept."""
+    m = np.asarray(modelview, dtype=np.float64).reshape(4, 4)[:3, :3]
+    try:
+        inverse = np.linalg.inv(m)
+    except np.linalg.LinAlgError:
+        raise SceneError("modelview", "its upper-left 3x3 is singular, so normals cannot be transformed "
+                                      "(GL 2.1 section 2.11.3); use an invertible modelview when lighting") from None
+    n = np.asarray(normals, dtype=np.float64).reshape(-1, 3) @ inverse
+    if lighting.rescale_normal:
+        # f = 1 / sqrt(m31^2 + m32^2 + m33^2) over the third row of M_u^-1: exact for uniform scales only.
+        n = n / math.sqrt(float(inverse[2] @ inverse[2]))
+    if lighting.normalize:
+        n = _normalize(n)
+    return n
+
+
+def light_positions(lighting: Lighting) -> list[EyeLight]:
+    """The enabled lights in index order, in eye coordinates: the position transformed by the light's own modelview,
+    the spot direction by its upper-left 3x3 (2.14.2, Table 2.10). Lights not listed are disabled."""
+    out = []
+    for light in sorted(lighting.lights, key=lambda l: l.index):
+        if not light.enabled:
+            continue
+        m = np.asarray(light.modelview, dtype=np.float64)
+        out.append(EyeLight(
+            index=light.index,
+            position=m @ np.asarray(light.position, dtype=np.float64),
+            spot_direction=m[:3, :3] @ np.asarray(light.spot_direction, dtype=np.float64),
+            ambient=np.asarray(light.ambient, dtype=np.float64),
+            diffuse=np.asarray(light.diffuse, dtype=np.float64),
+            specular=np.asarray(light.specular, dtype=np.float64),
+            spot_exponent=float(light.spot_exponent),
+            spot_cutoff=float(light.spot_cutoff),
+            spot_cos_cutoff=cos_degrees(light.spot_cutoff),
+            attenuation=(float(light.constant_attenuation), float(light.linear_attenuation),
+                         float(light.quadratic_attenuation)),
+        ))
+    return out
+
+
+def _material(lighting: Lighting, back: bool, vertex_color: np.ndarray) -> dict[str, np.ndarray]:
+    """Per-vertex material (N,4) per property, with GL_COLOR_MATERIAL's replacement applied (2.14.3)."""
+    material: Material = lighting.back_material if back else lighting.front_material
+    n = len(vertex_color)
+    props = {name: np.broadcast_to(np.asarray(getattr(material, name), dtype=np.float64), (n, 4))
+             for name in ("emission", "ambient", "diffuse", "specular")}
+    cm = lighting.color_material
+    if cm is not None and cm.face in (("back", "front_and_back") if back else ("front", "front_and_back")):
+        for name in (("ambient", "diffuse") if cm.mode == "ambient_and_diffuse" else (cm.mode,)):
+            props[name] = vertex_color
+    return props
+
+
+def _scaled(scale: np.ndarray, term: np.ndarray) -> np.ndarray:
+    """scale (N,) times term (N,3), where a zero term stays zero even for an infinite scale (attenuation whose
+    denominator is 0: GL leaves it undefined; here positive terms saturate and the clamp takes them to 1)."""
+    with np.errstate(invalid="ignore"):
+        return np.where(term == 0.0, 0.0, scale[:, None] * term)
+
+
+def _attenuation(light: EyeLight, to_light: np.ndarray, finite: np.ndarray) -> np.ndarray:
+    """att_i = 1 / (k0 + k1 d + k2 d^2) for positional lights, 1 for directional ones (2.14.1)."""
+    n = len(to_light)
+    if not light.positional:
+        return np.ones(n)
+    k0, k1, k2 = light.attenuation
+    d = np.where(finite, np.sqrt(_dot(to_light, to_light)), np.inf)  # a vertex at infinity is infinitely far
+    denominator = np.full(n, k0)
+    with np.errstate(invalid="ignore", over="ignore"):
+        if k1:
+            denominator = denominator + k1 * d
+        if k2:
+            denominator = denominator + k2 * d * d
+    with np.errstate(divide="ignore"):
+        return 1.0 / denominator
+
+
+def _spot(light: EyeLight, to_light: np.ndarray) -> np.ndarray:
+    """spot_i = (P_pli V (.) s_dli)^s_rli inside the cone (>= cos cutoff), 0 outside, 1 with cutoff 180 (2.14.1)."""
+    n = len(to_light)
+    if not light.is_spot:
+        return np.ones(n)
+    s = light.spot_direction
+    from_light = -to_light
+    along = np.maximum(from_light @ s, 0.0)
+    # The cone test squared, free of square roots: along/(|PV||s|) >= cos  <=>  along^2 >= cos^2 |PV|^2 |s|^2
+    # (cos >= 0 since the cutoff is in [0, 90]); exact for small integer inputs, where rounding would blur ">=".
+    # (.) clamps at 0, so with cutoff 90 every point passes, even behind the spot, where spot = 0^exp.
+    inside = along * along >= light.spot_cos_cutoff ** 2 * _dot(from_light, from_light) * float(s @ s)
+    cosine = np.minimum(_dot(_normalize(from_light), _normalize(s[None, :])), 1.0)
+    return np.where(inside, np.maximum(cosine, 0.0) ** light.spot_exponent, 0.0)
+
+
+def shade(lighting: Lighting, eye_position: np.ndarray, eye_normal: np.ndarray, vertex_color: np.ndarray,
+          back: bool, stage_normalize: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """The lit primary and secondary colours (N,4 each, clamped to [0,1]) of N points.
+
+    eye_position (N,4) homogeneous eye coordinates; eye_normal (N,3) as from eye_normals; vertex_color (N,4) the
+    current colour (used by GL_COLOR_MATERIAL). back=True lights a back face of two-sided lighting: back material and
+    -n. stage_normalize=True normalizes n first (per-fragment lighting of interpolated normals).
+    """
+    position = np.asarray(eye_position, dtype=np.float64).reshape(-1, 4)
+    normal = np.asarray(eye_normal, dtype=np.float64).reshape(-1, 3)
+    color = np.asarray(vertex_color, dtype=np.float64).reshape(-1, 4)
+    if not len(position) == len(normal) == len(color):
+        raise ValueError(f"shade: {len(position)} positions, {len(normal)} normals, {len(color)} colours; "
+                         "give one of each per point")
+    if stage_normalize:
+        normal = _normalize(normal)
+    if back:
+        normal = -normal
+    m = _material(lighting, back, color)
+    shininess = float((lighting.back_material if back else lighting.front_material).shininess)
+    separate = lighting.color_control == "separate_specular_color"
+
+    primary = m["emission"][:, :3] + m["ambient"][:, :3] * np.asarray(lighting.model_ambient[:3])
+    secondary = np.zeros_like(primary)
+    if lighting.local_viewer:
+        to_eye = _normalize(_toward(position, _EYE)[0])
+    else:
+        to_eye = np.broadcast_to(_INFINITE_VIEWER, normal.shape)
+
+    for light in light_positions(lighting):
+        to_light, finite = _toward(position, light.position)
+        vp = _normalize(to_light)
+        n_vp = _dot(normal, vp)
+        lit_side = n_vp > 0.0  # f_i: no highlight where the surface faces away from the light
+        if lighting.specular_model == "phong":
+            reflected = 2.0 * n_vp[:, None] * normal - vp
+            base = np.maximum(_dot(reflected, to_eye), 0.0)
+        else:
+            base = np.maximum(_dot(normal, _normalize(vp + to_eye)), 0.0)
+        # numpy's 0.0 ** 0.0 is 1, as the formula gives for shininess 0 with n . h = 0.
+        highlight = np.where(lit_side, base ** shininess, 0.0)
+
+        scale = _scaled(_attenuation(light, to_light, finite), _spot(light, to_light)[:, None])[:, 0]
+        diffuse_ambient = (m["ambient"][:, :3] * light.ambient[:3]
+                           + np.maximum(n_vp, 0.0)[:, None] * m["diffuse"][:, :3] * light.diffuse[:3])
+        specular = highlight[:, None] * m["specular"][:, :3] * light.specular[:3]
+        if separate:
+            primary = primary + _scaled(scale, diffuse_ambient)
+            secondary = secondary + _scaled(scale, specular)
+        else:
+            primary = primary + _scaled(scale, diffuse_ambient + specular)
+
+    n = len(position)
+    # The lit alpha is the diffuse material's alpha; the secondary colour's alpha is 0 (2.14.1).
+    primary = np.concatenate([np.clip(primary, 0.0, 1.0), np.clip(m["diffuse"][:, 3:4], 0.0, 1.0)], axis=1)
+    secondary = np.concatenate([np.clip(secondary, 0.0, 1.0), np.zeros((n, 1))], axis=1)
+    return primary, secondary
