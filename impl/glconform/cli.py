@@ -38,6 +38,69 @@ def _cmd_backends(args) -> int:
     return 0
 
 
+def _cmd_report(args) -> int:
+    from pathlib import Path
+    from .report import ReportError, build_comparison, build_report
+    try:
+        if args.results_b:
+            if not args.out:
+                print("glconform report: comparing two runs needs --out DIR", file=sys.stderr)
+                return 2
+            page = build_comparison(Path(args.results), Path(args.results_b), Path(args.out))
+        else:
+            page = build_report(Path(args.results), Path(args.out) if args.out else None)
+    except ReportError as e:
+        print(f"glconform: {e}", file=sys.stderr)
+        return 2
+    print(page)
+    return 0
+
+
+def _cmd_run(args) -> int:
+    from pathlib import Path
+    from .run import Progress, default_backend_names, format_summary, new_run_id, run_suite, suite_scenes
+    scenes = suite_scenes(args.family)
+    names = args.backend or default_backend_names()
+    run_dir = Path(args.out) / (args.run_id or new_run_id())
+    progress = Progress(len(scenes) * len(names))
+    summary = run_suite(scenes, names, run_dir, Path(args.references), Path(args.expectations),
+                        _tolerance_overrides(args), progress.step)
+    from .report import build_report
+    index = build_report(run_dir)
+    print(format_summary(summary))
+    for opened in summary.backends:
+        if opened.backend is None:
+            print(f"backend {opened.name}: {opened.error}")
+    new = summary.new_failures
+    print(f"{len(summary.results)} results, {len(new)} new failure(s) (not in conformance/expectations/)")
+    for r in new[:20]:
+        print(f"  new failure: {r.backend} {r.scene_id}: {r.message}")
+    print(f"report: {index}")
+    return 1 if new else 0
+
+
+def _tolerance_overrides(args) -> dict:
+    return {k: v for k in ("shading_lsb", "shading_count", "coverage_count", "tie_band_px")
+            if (v := getattr(args, k, None)) is not None}
+
+
+def _add_tolerance_options(p) -> None:
+    p.add_argument("--shading-lsb", type=int, help="max per-channel difference of a covered pixel")
+    p.add_argument("--shading-count", type=int, help="how many pixels may exceed --shading-lsb")
+    p.add_argument("--coverage-count", type=int, help="how many coverage differences are tolerated")
+    p.add_argument("--tie-band-px", type=float, help="distance from an edge where coverage may differ")
+
+
+def _cmd_references(args) -> int:
+    from pathlib import Path
+    from .golden import GoldenStore
+    from .run import suite_scenes
+    scenes = suite_scenes(args.family)
+    counts = GoldenStore(Path(args.references)).update(scenes, args.mode)
+    print(f"{args.references}: {counts['written']} written, {counts['kept']} kept ({len(scenes)} scenes)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="glconform", description="OpenGL conformance and golden-image tests")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -56,6 +119,34 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("--no-probe", action="store_true", help="do not open the available backends (no GL strings)")
     p.set_defaults(func=_cmd_backends)
+
+    p = sub.add_parser("report", help="build the HTML report of a run, or of what changed between two runs")
+    p.add_argument("results", help="a run directory (reports/<run-id>) or its results.json")
+    p.add_argument("results_b", nargs="?", help="a second run: report what changed from RESULTS to it")
+    p.add_argument("--out", help="output directory (default: the run directory; required for two runs)")
+    p.set_defaults(func=_cmd_report)
+    p = sub.add_parser("run", help="the main job: run the suite on every backend and write the HTML report")
+    p.add_argument("--backend", action="append", default=[], metavar="NAME",
+                   help="backend to check (repeatable; default: reference, classic and every available GL backend)")
+    p.add_argument("--family", action="append", default=[], help="only these families (repeatable)")
+    p.add_argument("--out", default="reports", help="where run directories are written (default: reports)")
+    p.add_argument("--run-id", default=None, help="name of the run directory (default: date and time)")
+    p.add_argument("--references", default="references", help="golden references (default: references)")
+    p.add_argument("--expectations", default="conformance/expectations",
+                   help="known-failure files (default: conformance/expectations)")
+    _add_tolerance_options(p)
+    p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("references", help="golden reference images")
+    rsub = p.add_subparsers(dest="action", required=True)
+    u = rsub.add_parser("update", help="write golden references of the suite's scenes")
+    mode = u.add_mutually_exclusive_group()
+    for m, doc in (("missing", "only absent goldens (default)"), ("changed", "also stale or differing ones"),
+                   ("all", "every golden")):
+        mode.add_argument(f"--{m}", dest="mode", action="store_const", const=m, help=doc)
+    u.set_defaults(mode="missing", func=_cmd_references)
+    u.add_argument("--family", action="append", default=[])
+    u.add_argument("--references", default="references")
     return parser
 
 
@@ -64,9 +155,11 @@ def main(argv: list[str] | None = None) -> int:
     from .scene import SceneError
     from .imagefile import ImageFileError
     from .backends.base import BackendError, BackendUnavailable
+    from .expectations import ExpectationError
+    from .golden import GoldenError
     try:
         return args.func(args)
-    except (SceneError, ImageFileError) as e:
+    except (SceneError, ImageFileError, GoldenError, ExpectationError, ValueError) as e:
         print(f"glconform: {e}", file=sys.stderr)
         return 2
     except (BackendError, BackendUnavailable) as e:

@@ -1,0 +1,90 @@
+"""Known failures per backend, as driver CI keeps them (deqp-runner's fails lists).
+
+conformance/expectations/<backend>.txt holds one scene-id pattern per line (fnmatch: * and ?), optionally followed by
+`  # reason`. A fail or error matching a pattern is an expected failure; one matching none is a new failure; a pass
+matching a pattern is an unexpected pass (the pattern may be stale).
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .compare.verdict import ERROR, FAIL, PASS, PASS_ALLOWED
+
+NEW_FAILURE = "new failure"
+EXPECTED_FAILURE = "expected failure"
+UNEXPECTED_PASS = "unexpected pass"
+
+
+class ExpectationError(ValueError):
+    pass
+
+
+@dataclass
+class Expectations:
+    backend: str
+    patterns: list[tuple[str, str]] = field(default_factory=list)  # (pattern, reason)
+    source: Path | None = None
+
+    def _compiled(self) -> re.Pattern | None:
+        if not self.patterns:
+            return None
+        if not hasattr(self, "_regex"):
+            self._regex = re.compile("|".join(f"(?:{fnmatch.translate(p)})" for p, _ in self.patterns))
+        return self._regex
+
+    def reason(self, scene_id: str) -> str | None:
+        regex = self._compiled()
+        if regex is None or not regex.match(scene_id):
+            return None
+        for pattern, why in self.patterns:
+            if fnmatch.fnmatchcase(scene_id, pattern):
+                return why or pattern
+        return None
+
+    def classify(self, scene_id: str, verdict: str) -> str:
+        known = self.reason(scene_id) is not None
+        if verdict in (FAIL, ERROR):
+            return EXPECTED_FAILURE if known else NEW_FAILURE
+        if verdict in (PASS, PASS_ALLOWED) and known:
+            return UNEXPECTED_PASS
+        return ""
+
+
+def expectations_path(directory: Path, backend: str) -> Path:
+    safe = re.sub(r"[^A-Za-z0-9._-]", "_", backend)
+    return directory / f"{safe}.txt"
+
+
+def load_expectations(directory: Path, backend: str) -> Expectations:
+    path = expectations_path(directory, backend)
+    if not path.is_file():
+        return Expectations(backend, [], path)
+    patterns = []
+    for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+        text = line.strip()
+        if not text or text.startswith("#"):
+            continue
+        pattern, _, reason = text.partition("#")
+        pattern = pattern.strip()
+        if " " in pattern:
+            raise ExpectationError(f"{path}:{n}: {pattern!r}: a pattern has no spaces; "
+                                   f"write 'PATTERN  # reason'")
+        patterns.append((pattern, reason.strip()))
+    return Expectations(backend, patterns, path)
+
+
+def write_expectations(directory: Path, backend: str, failures: dict[str, str], previous: Expectations) -> Path:
+    """Record the current failures (scene id -> verdict message); reasons already written for a scene are kept."""
+    path = expectations_path(directory, backend)
+    directory.mkdir(parents=True, exist_ok=True)
+    lines = [f"# Known failures of {backend}: scene-id patterns (fnmatch), '# reason' after each.",
+             "# Written by --update-expectations; edit the reasons, keep one pattern per line."]
+    for scene_id in sorted(failures):
+        reason = previous.reason(scene_id) or failures[scene_id]
+        lines.append(f"{scene_id}  # {' '.join(reason.split())[:200]}")
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path
