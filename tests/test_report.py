@@ -1,0 +1,390 @@
+"""The report layer: the data the templates get (matrix counts, categories, index), escaping of hostile ids and
+driver strings, heat maps and overlays, the packed inspector planes, bad input, and the comparison of two runs.
+
+Inputs are written here as a run would write them: SceneResult records, a results.json, and small images
+through glconform.imagefile. Expected numbers are worked out by hand from that construction."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from glconform.cli import main as cli_main
+from glconform.compare.verdict import ERROR, FAIL, PASS, PASS_ALLOWED, SKIP, SceneResult
+from glconform.imagefile import write_image
+from glconform.report import ReportError, build_comparison, build_report, load_run
+from glconform.report.build import js_json, url_to
+from glconform.report.changes import compare_runs
+from glconform.report.images import (category_counts, category_overlay, difference_magnitude, heat_map,
+                                     pack_plane, unpack_plane)
+from glconform.report.model import backends_table, category_totals, conformance_matrix, report_index
+
+EVIL_ID = "triangles/<img src=x onerror=alert(1)>"
+EVIL_RENDERER = "<script>alert('renderer')</script>"
+W, H = 8, 6
+VIOLATION = 2  # index of "diamond-exit: violation" in CATEGORIES
+GAP = 3
+
+BACKENDS = [
+    {"name": "mesa", "kind": "gl", "vendor": "Mesa", "renderer": "llvmpipe (LLVM 15.0.6, 256 bits)",
+     "version": "2.1 Mesa 22.3.6", "subpixel_bits": 8, "features": ["triangles", "lines"], "notes": ""},
+    {"name": "evil", "kind": "exec", "vendor": "ACME & Sons", "renderer": EVIL_RENDERER, "version": "1.0",
+     "subpixel_bits": 4, "features": [], "notes": ""},
+]
+
+
+def base_images():
+    """Reference, actual and category map with two known differing pixels (bottom-up arrays, window y = row).
+    (2, 1): reference red, actual black (a missing fragment) -> difference 255, violation.
+    (6, 4): reference black, actual translucent (10, 20, 30, 128) -> difference max(10, 20, 30, 127) = 127."""
+    expected = np.zeros((H, W, 4), np.uint8)
+    expected[..., 3] = 255
+    expected[1, 2] = (255, 0, 0, 255)
+    actual = expected.copy()
+    actual[1, 2] = (0, 0, 0, 255)
+    actual[4, 6] = (10, 20, 30, 128)
+    categories = np.zeros((H, W), np.uint8)
+    categories[1, 2] = VIOLATION
+    categories[4, 6] = VIOLATION
+    return expected, actual, categories
+
+
+def write_run(run_dir: Path, results: list[tuple[SceneResult, dict]], run_id: str = "run-1",
+              backends=BACKENDS) -> Path:
+    """Write results.json and each result's images (kind -> array) as a run does; returns run_dir."""
+    run_dir.mkdir(parents=True, exist_ok=True)
+    records = []
+    for n, (result, images) in enumerate(results):
+        paths = {}
+        for kind, image in images.items():
+            rel = f"images/{n}-{kind}.png"
+            write_image(run_dir / rel, image)
+            paths[kind] = rel
+        result.images = paths
+        records.append(result.to_dict())
+    scenes = {r.scene_id: {"id": r.scene_id, "width": W, "height": H, "parameters": r.parameters}
+              for r, _ in results}
+    data = {"run_id": run_id, "created": "2026-12-12T10:00:00+00:00", "backends": backends,
+            "results": records, "scenes": scenes}
+    (run_dir / "results.json").write_text(json.dumps(data), encoding="utf-8")
+    return run_dir
+
+
+def result(scene_id, backend, verdict, message="", expectation="", counts=None, **kw) -> SceneResult:
+    return SceneResult(scene_id=scene_id, scene_hash="h-" + scene_id, family=scene_id.split("/")[0],
+                       backend=backend, verdict=verdict, message=message, counts=counts or {},
+                       expectation=expectation, **kw)
+
+
+def standard_results():
+    """Seven results over three families and two backends (the counts each test expects are listed there)."""
+    e, a, c = base_images()
+    same = {"expected": e, "actual": e.copy(), "categories": np.zeros((H, W), np.uint8)}
+    return [
+        (result("lines/a", "mesa", PASS, "identical"), same),
+        (result("lines/b", "mesa", FAIL, "rule 3 broken", "new failure",
+                {"diamond-exit: violation": 2}, worst={"x": 2, "y": 1, "expected": [255, 0, 0, 255],
+                                                       "actual": [0, 0, 0, 255], "difference": 255,
+                                                       "category": "diamond-exit: violation"},
+                parameters={"slope": 0.37, "octant": 3}, tolerance={"shading_lsb": 2}),
+         {"expected": e, "actual": a, "categories": c}),
+        (result("lines/a", "evil", PASS_ALLOWED, "endpoint moved", counts={"diamond-exit: allowed": 1}), same),
+        (result(EVIL_ID, "mesa", FAIL, "gap at <b>(3, 3)</b>", "expected failure", {"gap": 1}),
+         {"expected": e, "actual": a, "categories": np.where(c > 0, GAP, 0).astype(np.uint8)}),
+        (result("triangles/t1", "evil", ERROR, "backend crashed", error="GL_OUT_OF_MEMORY\n</script><b>x</b>"), {}),
+        (result("lighting/l1", "evil", SKIP, "needs lighting"), {}),
+        (result("lighting/l2", "mesa", PASS, "passes", "unexpected pass"), same),
+    ]
+
+
+@pytest.fixture
+def run_dir(tmp_path):
+    return write_run(tmp_path / "run", standard_results())
+
+
+def cell(**counts):
+    base = {"pass": 0, "allowed": 0, "fail": 0, "error": 0, "skip": 0, "new": 0, "expected": 0,
+            "unexpected_pass": 0}
+    base.update(counts)
+    base["total"] = sum(base[k] for k in ("pass", "allowed", "fail", "error", "skip"))
+    return base
+
+
+def test_matrix_counts_equal_the_results(run_dir):
+    m = conformance_matrix(load_run(run_dir))
+    assert m["families"] == ["lighting", "lines", "triangles"]
+    assert m["backends"] == ["mesa", "evil"]
+    by = {(row["family"], c["backend"]): {k: v for k, v in c.items() if k != "backend"}
+          for row in m["rows"] for c in row["cells"]}
+    assert by[("lines", "mesa")] == cell(**{"pass": 1, "fail": 1, "new": 1})
+    assert by[("lines", "evil")] == cell(allowed=1)
+    assert by[("triangles", "mesa")] == cell(fail=1, expected=1)
+    assert by[("triangles", "evil")] == cell(error=1)
+    assert by[("lighting", "mesa")] == cell(**{"pass": 1, "unexpected_pass": 1})
+    assert by[("lighting", "evil")] == cell(skip=1)
+    assert m["total"] == cell(**{"pass": 2, "allowed": 1, "fail": 2, "error": 1, "skip": 1, "new": 1,
+                                 "expected": 1, "unexpected_pass": 1})
+    totals = {c["backend"]: c["total"] for c in m["backend_totals"]}
+    assert totals == {"mesa": 4, "evil": 3}
+    assert [row["total"]["total"] for row in m["rows"]] == [2, 3, 2]
+
+
+def test_backends_table_has_gl_strings_and_subpixel_bits(tmp_path):
+    results = standard_results() + [(result("lines/c", "undeclared", PASS), {})]
+    run = load_run(write_run(tmp_path / "run", results))
+    rows = {r["name"]: r for r in backends_table(run)}
+    assert rows["mesa"]["renderer"] == "llvmpipe (LLVM 15.0.6, 256 bits)"
+    assert rows["mesa"]["subpixel_bits"] == 8 and rows["evil"]["subpixel_bits"] == 4
+    assert rows["mesa"]["totals"]["total"] == 4
+    assert rows["undeclared"]["subpixel_bits"] is None and "not described" in rows["undeclared"]["notes"]
+
+
+def test_category_totals_and_index_entries(run_dir):
+    run = load_run(run_dir)
+    cats = {c["name"]: (c["pixels"], c["results"]) for c in category_totals(run)}
+    assert cats["diamond-exit: violation"] == (2, 1)
+    assert cats["diamond-exit: allowed"] == (1, 1)
+    assert cats["gap"] == (1, 1)
+    assert cats["shading"] == (0, 0)
+    assert "match" not in cats
+    index = report_index(run)
+    entry = index["results"][1]
+    assert entry["id"] == "lines/b" and entry["verdict"] == FAIL and entry["expectation"] == "new failure"
+    assert entry["counts"] == {"diamond-exit: violation": 2} and entry["pixels"] == 2 and entry["worst"] == 255
+    assert index["results"][0]["counts"] == {} and index["results"][0]["worst"] == 0
+    assert len(index["results"]) == 7
+
+
+def test_long_messages_are_cut_in_the_index_only(tmp_path):
+    long = "x" * 5000
+    run_dir = write_run(tmp_path / "run", [(result("lines/a", "mesa", FAIL, long), {})])
+    assert len(report_index(load_run(run_dir))["results"][0]["message"]) == 200
+    build_report(run_dir)
+    detail = _data_file(run_dir / "_report" / "data" / "0.js", "registerDetail")
+    assert detail["result"]["message"] == long
+
+
+def _data_file(path: Path, function: str):
+    """The JSON argument of a data file `glconform.<function>(...);`."""
+    text = path.read_text(encoding="utf-8")
+    m = re.fullmatch(r"glconform\." + function + r"\((?:\d+,)?(.*)\);\n", text, re.S)
+    assert m, text[:200]
+    return json.loads(m.group(1))
+
+
+def test_hostile_ids_and_driver_strings_are_escaped(run_dir):
+    page = build_report(run_dir)
+    html = page.read_text(encoding="utf-8")
+    assert "<script>alert" not in html and "<img src=x" not in html
+    assert "&lt;script&gt;alert(&#39;renderer&#39;)&lt;/script&gt;" in html
+    assert "ACME &amp; Sons" in html
+    index_js = (run_dir / "_report" / "index.js").read_text(encoding="utf-8")
+    # the JSON carries the id unchanged, but no character that could close a script or open a tag
+    assert "<" not in index_js and ">" not in index_js
+    index = _data_file(run_dir / "_report" / "index.js", "registerIndex")
+    assert index["results"][3]["id"] == EVIL_ID
+    error_js = (run_dir / "_report" / "data" / "4.js").read_text(encoding="utf-8")
+    assert "</script>" not in error_js and "<" not in error_js
+    assert _data_file(run_dir / "_report" / "data" / "4.js", "registerDetail")["result"]["error"] == \
+        "GL_OUT_OF_MEMORY\n</script><b>x</b>"
+    # the page script never parses run text as HTML
+    script = (run_dir / "_report" / "static" / "report.js").read_text(encoding="utf-8")
+    assert "innerHTML" not in script and "insertAdjacentHTML" not in script and "document.write" not in script
+
+
+def test_js_json_escapes_script_end_and_line_separators():
+    text = js_json({"a": "</script><!--", "b": "x\u2028y\u2029z", "c": float("inf"), "d": "&"})
+    assert "<" not in text and ">" not in text and "&" not in text
+    assert "\u2028" not in text and "\u2029" not in text
+    assert json.loads(text) == {"a": "</script><!--", "b": "x\u2028y\u2029z", "c": "inf", "d": "&"}
+
+
+def test_difference_and_heat_map_values():
+    e, a, _ = base_images()
+    diff = difference_magnitude(e, a)
+    assert diff[1, 2] == 255 and diff[4, 6] == 127 and int(diff.sum()) == 255 + 127
+    heat, peak = heat_map(diff)
+    assert peak == 255
+    assert tuple(heat[0, 0]) == (0, 0, 0, 255)  # no difference: black
+    assert tuple(heat[1, 2]) == (252, 255, 164, 255)  # the worst pixel: the top stop
+    # 127/255 stretched: t = 0.12 + 0.88 * 127/255 = 0.5583, between stops 0.35 and 0.6 at 0.8331
+    assert tuple(heat[4, 6]) == (197, 65, 73, 255)
+    # a 1-LSB difference next to a 255 one is still visible: t = 0.12 + 0.88/255 = 0.12345, just past the
+    # stop (40, 11, 84) at 0.12 towards (120, 28, 109) at 0.35: 0.015 of the way -> (41.2, 11.3, 84.4)
+    tiny = np.zeros((1, 2), np.uint8)
+    tiny[0] = (1, 255)
+    assert tuple(heat_map(tiny)[0][0, 0, :3]) == (41, 11, 84)
+    with pytest.raises(ValueError, match="8x6 vs 4x6"):
+        difference_magnitude(e, a[:, :4])
+
+
+def test_category_overlay_colours_and_counts():
+    e, _, c = base_images()
+    overlay = category_overlay(c, e)
+    assert tuple(overlay[4, 6]) == (213, 0, 249, 255)  # violation colour
+    assert tuple(overlay[0, 0]) == (24, 24, 24, 255)   # black reference, dimmed grey
+    # the red reference pixel would be grey 24 + 0.3 * 0.2126 * 255 = 40, but it is painted
+    assert tuple(overlay[1, 2]) == (213, 0, 249, 255)
+    c2 = c.copy()
+    c2[0, 0] = 200  # not a category: counted and painted as unknown, never crashes
+    assert category_counts(c2) == {"diamond-exit: violation": 2, "unknown": 1}
+    assert tuple(category_overlay(c2)[0, 0, :3]) == (255, 255, 255)
+
+
+def test_written_maps_are_top_down_files(run_dir):
+    """Window y = 4 is PNG row H-1-4 = 1 (read with Pillow, independently of the writer)."""
+    Image = pytest.importorskip("PIL.Image", reason="install: pip install Pillow")
+    build_report(run_dir)
+    heat = np.asarray(Image.open(run_dir / "_report" / "img" / "1-heat.png").convert("RGBA"))
+    assert tuple(heat[H - 1 - 4, 6]) == (197, 65, 73, 255)
+    assert tuple(heat[H - 1 - 1, 2]) == (252, 255, 164, 255)
+    assert tuple(heat[4, 6]) == (0, 0, 0, 255)
+    cats = np.asarray(Image.open(run_dir / "_report" / "img" / "1-categories.png").convert("RGBA"))
+    assert tuple(cats[H - 1 - 4, 6]) == (213, 0, 249, 255)
+
+
+def test_detail_planes_hold_exact_pixels(run_dir):
+    build_report(run_dir)
+    d = _data_file(run_dir / "_report" / "data" / "1.js", "registerDetail")
+    p = d["planes"]["actual"]
+    actual = unpack_plane(p["data"], p["width"], p["height"], 4)
+    assert tuple(actual[4, 6]) == (10, 20, 30, 128)  # translucent values survive exactly
+    cats = unpack_plane(d["planes"]["categories"]["data"], W, H, 1)
+    assert cats[4, 6] == VIOLATION and int((cats > 0).sum()) == 2
+    assert d["heat_max"] == 255 and d["map_counts"] == {"diamond-exit: violation": 2}
+    assert set(d["images"]) == {"expected", "actual", "heat", "categories"}
+    assert d["images"]["actual"] == "images/1-actual.png"
+    assert d["result"]["parameters"] == {"slope": 0.37, "octant": 3}
+    # identical images get no heat map and no overlay, only the two originals
+    same = _data_file(run_dir / "_report" / "data" / "0.js", "registerDetail")
+    assert set(same["images"]) == {"expected", "actual"} and same["heat_max"] == 0
+    img = np.zeros((3, 2, 4), np.uint8)
+    img[2, 1] = (1, 2, 3, 4)
+    assert np.array_equal(unpack_plane(pack_plane(img), 2, 3, 4), img)
+
+
+def test_report_into_another_directory_links_back_to_the_run(run_dir, tmp_path):
+    page = build_report(run_dir, tmp_path / "out" / "deep")
+    assert page == tmp_path / "out" / "deep" / "index.html"
+    d = _data_file(page.parent / "_report" / "data" / "1.js", "registerDetail")
+    assert d["images"]["actual"] == "../../run/images/1-actual.png"
+    assert (page.parent / d["images"]["heat"]).is_file()
+    assert url_to(Path("/a/b#c?.png"), Path("/a")) == "b%23c%3F.png"
+
+
+def test_missing_image_is_a_warning_not_a_crash(tmp_path):
+    e, a, c = base_images()
+    run_dir = write_run(tmp_path / "run", [(result("lines/a", "mesa", FAIL), {"expected": e, "actual": a})])
+    (run_dir / "images" / "0-actual.png").unlink()
+    build_report(run_dir)
+    d = _data_file(run_dir / "_report" / "data" / "0.js", "registerDetail")
+    assert d["planes"]["actual"] is None and "actual" not in d["images"]
+    assert any("0-actual.png" in w and "no such image file" in w for w in d["warnings"])
+
+
+def test_rebuild_removes_stale_scene_files(run_dir):
+    build_report(run_dir)
+    stale = run_dir / "_report" / "data" / "99.js"
+    stale.write_text("x")
+    build_report(run_dir)
+    assert not stale.exists()
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda d: d["results"][0].update(verdict="passed"), r"results\[0\]\.verdict: 'passed'.*allowed: pass"),
+    (lambda d: d["results"][0].update(expectation="maybe"), r"results\[0\]\.expectation: 'maybe'"),
+    (lambda d: d["results"][0].pop("backend"), r"results\[0\]: missing field 'backend'"),
+    (lambda d: d["results"][0].update(colour="red"), r"results\[0\]: unknown field 'colour'"),
+    (lambda d: d["results"][0].update(images={"thumb": "x.png"}), r"unknown image 'thumb'; allowed: expected"),
+    (lambda d: d["results"][0].update(counts={"gaps": 3}), r"unknown category 'gaps'"),
+    (lambda d: d["backends"].append({"kind": "gl"}), r"backends\[2\]: expected an object with a 'name'"),
+    (lambda d: d.update(results={}), r"field 'results' must be a list"),
+    (lambda d: d.update(extra=1), r"unknown field 'extra'"),
+])
+def test_bad_results_name_the_file_and_field(run_dir, change, message):
+    file = run_dir / "results.json"
+    data = json.loads(file.read_text())
+    change(data)
+    file.write_text(json.dumps(data))
+    with pytest.raises(ReportError, match=message) as info:
+        load_run(run_dir)
+    assert str(file) in str(info.value)
+
+
+def test_unreadable_results(tmp_path):
+    with pytest.raises(ReportError, match="no such results file"):
+        load_run(tmp_path)
+    (tmp_path / "results.json").write_text("{not json")
+    with pytest.raises(ReportError, match="not valid JSON"):
+        load_run(tmp_path / "results.json")
+
+
+def two_runs(tmp_path):
+    """Run A and run B of the same suite, B being a newer driver. Hand-listed changes (by scene, backend):
+    lines/a mesa: pass -> fail (new failure); lines/b mesa: fail -> pass (fixed); lines/c mesa: pass -> skip
+    (verdict changed); lines/d mesa: pass, actual image changed in 3 pixels, largest step 40 (image changed);
+    lines/e mesa: same (unchanged); lines/gone: only in A (removed); lines/new: only in B (added)."""
+    e, a, c = base_images()
+    changed = e.copy()
+    changed[0, 0, 0] = 40
+    changed[5, 7, 1] = 1
+    changed[3, 3] = (10, 10, 10, 255)
+    same = {"expected": e, "actual": e.copy()}
+    run_a = write_run(tmp_path / "a", [
+        (result("lines/a", "mesa", PASS), same),
+        (result("lines/b", "mesa", FAIL, counts={"gap": 1}), {"expected": e, "actual": a}),
+        (result("lines/c", "mesa", PASS), same),
+        (result("lines/d", "mesa", PASS), same),
+        (result("lines/e", "mesa", PASS), same),
+        (result("lines/gone", "mesa", PASS), same),
+    ], run_id="driver-1")
+    run_b = write_run(tmp_path / "b", [
+        (result("lines/new", "mesa", PASS), same),
+        (result("lines/a", "mesa", FAIL, "now broken", "new failure"), {"expected": e, "actual": a}),
+        (result("lines/b", "mesa", PASS), same),
+        (result("lines/c", "mesa", SKIP), {}),
+        (result("lines/d", "mesa", PASS), {"expected": e, "actual": changed}),
+        (result("lines/e", "mesa", PASS), same),
+    ], run_id="driver-2")
+    return run_a, run_b
+
+
+def test_comparison_classifies_every_change(tmp_path):
+    run_a, run_b = two_runs(tmp_path)
+    found, counts = compare_runs(load_run(run_a), load_run(run_b))
+    kinds = {(c.scene_id, c.kind) for c in found}
+    assert kinds == {("lines/new", "added"), ("lines/a", "new failure"), ("lines/b", "fixed"),
+                     ("lines/c", "verdict changed"), ("lines/d", "image changed"), ("lines/gone", "removed")}
+    assert counts == {"new failure": 1, "fixed": 1, "verdict changed": 1, "image changed": 1, "added": 1,
+                      "removed": 1, "unchanged": 1}
+    d = next(c for c in found if c.scene_id == "lines/d")
+    assert (d.image.pixels, d.image.max_step) == (3, 40)
+    assert d.a_index == 3 and d.b_index == 4
+
+
+def test_comparison_page(tmp_path):
+    run_a, run_b = two_runs(tmp_path)
+    page = build_comparison(run_a, run_b, tmp_path / "cmp")
+    html = page.read_text(encoding="utf-8")
+    assert (tmp_path / "cmp" / "a" / "index.html").is_file() and (tmp_path / "cmp" / "b" / "index.html").is_file()
+    assert 'data-kind="new failure" data-count="1"' in html
+    assert 'data-kind="unchanged" data-count="1"' in html
+    assert 'href="b/index.html#r=4"' in html and 'href="a/index.html#r=3"' in html
+    assert "3 px, max step 40" in html
+    assert "pass &rarr; fail" in html
+    masks = sorted((tmp_path / "cmp" / "_report").glob("*-change.png"))
+    assert len(masks) >= 1
+
+
+def test_cli_report(run_dir, tmp_path, capsys):
+    assert cli_main(["report", str(run_dir), "--out", str(tmp_path / "out")]) == 0
+    assert capsys.readouterr().out.strip() == str(tmp_path / "out" / "index.html")
+    assert cli_main(["report", str(tmp_path / "nowhere")]) == 2
+    assert "no such results file" in capsys.readouterr().err
+    assert cli_main(["report", str(run_dir), str(run_dir)]) == 2
+    assert "needs --out" in capsys.readouterr().err
+    assert cli_main(["report", str(run_dir), str(run_dir), "--out", str(tmp_path / "cmp")]) == 0

@@ -1,0 +1,201 @@
+"""The report in a real headless Chromium, opened from file:// as a person opens it: the matrix shows the run's
+counts, the failures-only filter hides passing scenes, hostile ids stay text, the pixel inspector reports the
+right values for known pixels after a real pointer move, blink swaps the images, n/p step through failures."""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+from pathlib import Path
+
+import pytest
+
+from test_report import EVIL_ID, H, standard_results, two_runs, write_run
+
+from glconform.report import build_comparison, build_report
+
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMEDRIVER = Path("/usr/bin/chromedriver")
+CHROME_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                "--disable-component-update", "--no-first-run", "--window-size=1400,1000")
+
+webdriver = pytest.importorskip("selenium.webdriver", reason="install: pip install selenium")
+if not (CHROMIUM.is_file() and CHROMEDRIVER.is_file()):
+    pytest.skip("install: apt-get install chromium chromium-driver", allow_module_level=True)
+
+from selenium.webdriver.common.action_chains import ActionChains  # noqa: E402
+from selenium.webdriver.common.by import By  # noqa: E402
+from selenium.webdriver.support.ui import WebDriverWait  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def browser():
+    profile = tempfile.mkdtemp(prefix="glconform-chromium-")
+    options = webdriver.ChromeOptions()
+    options.binary_location = str(CHROMIUM)
+    for flag in CHROME_FLAGS:
+        options.add_argument(flag)
+    options.add_argument(f"--user-data-dir={profile}")
+    driver = webdriver.Chrome(service=webdriver.ChromeService(str(CHROMEDRIVER)), options=options)
+    try:
+        yield driver
+    finally:
+        driver.quit()
+        shutil.rmtree(profile, ignore_errors=True)
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    run = write_run(tmp_path_factory.mktemp("browser") / "run", standard_results())
+    return build_report(run)
+
+
+def open_page(driver, page: Path, fragment: str = ""):
+    driver.get(page.as_uri() + fragment)
+    WebDriverWait(driver, 10).until(lambda d: d.execute_script(
+        "return document.body.getAttribute('data-ready') === 'true'"))
+
+
+def open_scene(driver, page: Path, n: int):
+    open_page(driver, page, f"#r={n}")
+    WebDriverWait(driver, 10).until(lambda d: d.execute_script(
+        "var p = document.getElementById('panel'); return p.getAttribute('data-pixels-ready') === 'true'"))
+
+
+def text(driver, element_id: str) -> str:
+    return driver.find_element(By.ID, element_id).text
+
+
+def visible_rows(driver) -> list[tuple[str, str]]:
+    return [tuple(r) for r in driver.execute_script(
+        "return Array.from(document.querySelectorAll('#results-body tr')).map("
+        "  tr => [tr.querySelector('td.id').textContent, tr.getAttribute('data-verdict')]);")]
+
+
+# family, backend -> pass, allowed, fail, error, skip (from standard_results, by hand)
+EXPECTED_CELLS = {
+    ("lines", "mesa"): [1, 0, 1, 0, 0], ("lines", "evil"): [0, 1, 0, 0, 0],
+    ("triangles", "mesa"): [0, 0, 1, 0, 0], ("triangles", "evil"): [0, 0, 0, 1, 0],
+    ("lighting", "mesa"): [1, 0, 0, 0, 0], ("lighting", "evil"): [0, 0, 0, 0, 1],
+}
+
+
+def test_matrix_shows_the_counts_of_the_results(browser, report):
+    open_page(browser, report)
+    cells = browser.execute_script("""
+        return Array.from(document.querySelectorAll('#matrix tbody td.cell')).map(td => ({
+          family: td.dataset.family, backend: td.dataset.backend, new: +td.dataset.new,
+          expected: +td.dataset.expected,
+          counts: ['pass', 'allowed', 'fail', 'error', 'skip'].map(
+            k => { var s = td.querySelector('[data-verdict="' + k + '"]'); return s ? +s.textContent : 0; })}));""")
+    shown = {(c["family"], c["backend"]): c["counts"] for c in cells if c["backend"]}
+    assert shown == EXPECTED_CELLS
+    news = {(c["family"], c["backend"]): (c["new"], c["expected"]) for c in cells if c["backend"]}
+    assert news[("lines", "mesa")] == (1, 0) and news[("triangles", "mesa")] == (0, 1)
+    assert text(browser, "f-count") == "showing 7 of 7"
+    # the driver string with a script tag is text in the backends table, and nothing ran
+    assert "<script>alert('renderer')</script>" in browser.find_element(By.ID, "backends").text
+
+
+def test_failures_only_hides_passing_scenes_and_ids_stay_text(browser, report):
+    open_page(browser, report)
+    browser.find_element(By.ID, "f-failures").click()
+    rows = visible_rows(browser)
+    assert sorted(v for _, v in rows) == ["error", "fail", "fail"]
+    assert text(browser, "f-count") == "showing 3 of 7"
+    search = browser.find_element(By.ID, "f-search")
+    search.send_keys("<img")
+    assert visible_rows(browser) == [(EVIL_ID, "fail")]
+    assert browser.execute_script("return document.querySelectorAll('img[src=x], #results img').length") == 0
+    browser.find_element(By.ID, "f-reset").click()
+    assert len(visible_rows(browser)) == 7
+    # a matrix count selects its family, backend and verdict
+    browser.find_element(By.CSS_SELECTOR, '#matrix td[data-family="lines"][data-backend="mesa"] '
+                                          '[data-verdict="fail"]').click()
+    assert visible_rows(browser) == [("lines/b", "fail")]
+
+
+def hover_pixel(driver, kind: str, x: int, y: int):
+    """Move the pointer over window pixel (x, y) of one view (y counts from the bottom row)."""
+    img = driver.find_element(By.CSS_SELECTOR, f"#view-{kind} img")
+    zoom = driver.execute_script("return arguments[0].getBoundingClientRect().width / +arguments[0].dataset.w",
+                                 img)
+    size = img.size
+    row = H - 1 - y
+    dx = int((x + 0.5) * zoom - size["width"] / 2)
+    dy = int((row + 0.5) * zoom - size["height"] / 2)
+    ActionChains(driver).move_to_element_with_offset(img, dx, dy).perform()
+
+
+def test_pixel_inspector_reports_known_pixels(browser, report, tmp_path):
+    open_scene(browser, report, 1)  # lines/b: see test_report.base_images
+    hover_pixel(browser, "actual", 6, 4)
+    assert text(browser, "insp-xy") == "x 6, y 4"
+    assert text(browser, "insp-expected") == "0, 0, 0, 255"
+    assert text(browser, "insp-actual") == "10, 20, 30, 128"
+    assert text(browser, "insp-diff").startswith("127 ")
+    assert text(browser, "insp-category") == "diamond-exit: violation"
+    hover_pixel(browser, "heat", 2, 1)
+    assert text(browser, "insp-xy") == "x 2, y 1"
+    assert text(browser, "insp-expected") == "255, 0, 0, 255"
+    assert text(browser, "insp-actual") == "0, 0, 0, 255"
+    assert text(browser, "insp-diff").startswith("255 ")
+    hover_pixel(browser, "expected", 0, 0)
+    assert (text(browser, "insp-xy"), text(browser, "insp-category")) == ("x 0, y 0", "match")
+    # the worst pixel first, then the next
+    browser.find_element(By.ID, "next-worst").click()
+    assert text(browser, "insp-xy") == "x 2, y 1"
+    browser.find_element(By.TAG_NAME, "body").send_keys("w")
+    assert text(browser, "insp-xy") == "x 6, y 4"
+    assert text(browser, "heat-max") == "255"
+    browser.save_screenshot(str(tmp_path / "scene-panel.png"))
+    assert (tmp_path / "scene-panel.png").stat().st_size > 10_000
+
+
+def test_blink_swaps_reference_and_actual(browser, report):
+    open_scene(browser, report, 1)
+    img = browser.find_element(By.CSS_SELECTOR, "#view-actual img")
+    assert img.get_attribute("src").endswith("/images/1-actual.png")
+    body = browser.find_element(By.TAG_NAME, "body")
+    body.send_keys("b")
+    assert img.get_attribute("src").endswith("/images/1-expected.png")
+    assert text(browser, "caption-actual") == "reference (blink)"
+    browser.find_element(By.ID, "blink").click()
+    assert img.get_attribute("src").endswith("/images/1-actual.png")
+    assert text(browser, "caption-actual") == "actual"
+
+
+def test_keys_step_through_failures(browser, report):
+    open_page(browser, report)
+    body = browser.find_element(By.TAG_NAME, "body")
+    # worst first: the new failure lines/b (1), the error triangles/t1 (4), the expected failure (3)
+    body.send_keys("n")
+    WebDriverWait(browser, 5).until(lambda d: d.execute_script("return location.hash") == "#r=1")
+    body.send_keys("n")
+    WebDriverWait(browser, 5).until(lambda d: d.execute_script("return location.hash") == "#r=4")
+    WebDriverWait(browser, 5).until(lambda d: "GL_OUT_OF_MEMORY" in d.find_element(By.ID, "panel").text)
+    assert "</script><b>x</b>" in browser.find_element(By.CSS_SELECTOR, "pre.error-output").text
+    body.send_keys("n")
+    WebDriverWait(browser, 5).until(lambda d: d.execute_script("return location.hash") == "#r=3")
+    assert browser.find_element(By.CSS_SELECTOR, "#panel-title .scene-id").text == EVIL_ID
+    body.send_keys("p")
+    WebDriverWait(browser, 5).until(lambda d: d.execute_script("return location.hash") == "#r=4")
+    body.send_keys("\ue00c")  # Escape
+    WebDriverWait(browser, 5).until(lambda d: not d.find_element(By.ID, "panel").is_displayed())
+
+
+def test_comparison_page(browser, tmp_path):
+    run_a, run_b = two_runs(tmp_path)
+    page = build_comparison(run_a, run_b, tmp_path / "cmp")
+    browser.get(page.as_uri())
+    counts = browser.execute_script(
+        "return Object.fromEntries(Array.from(document.querySelectorAll('#summary .kind')).map("
+        "  a => [a.dataset.kind, +a.dataset.count]));")
+    assert counts == {"new failure": 1, "fixed": 1, "verdict changed": 1, "image changed": 1, "added": 1,
+                      "removed": 1, "unchanged": 1}
+    browser.find_element(By.ID, "c-search").send_keys("lines/d")
+    assert text(browser, "c-count") == "showing 1 of 6 changes"
+    # the link into report B opens that scene's panel
+    browser.find_element(By.CSS_SELECTOR, 'tr.change[data-id="lines/d"] a[href^="b/"]').click()
+    WebDriverWait(browser, 10).until(lambda d: d.execute_script(
+        "var t = document.querySelector('#panel-title .scene-id'); return t && t.textContent === 'lines/d';"))
