@@ -171,8 +171,12 @@ def _kill_group(proc: subprocess.Popen) -> None:
         pass
 
 
+class ProgramTimeout(Exception):
+    """A program ran past its time limit and was killed; args[0] is the stderr it wrote until then."""
+
+
 def run_once(argv: list[str], stdin: bytes, timeout: float) -> tuple[int, bytes, bytes]:
-    """Run a program to completion; returns (returncode, stdout, stderr). Raises TimeoutError after killing it."""
+    """Run a program to completion; returns (returncode, stdout, stderr). Raises ProgramTimeout after killing it."""
     proc = subprocess.Popen(argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             start_new_session=True)
     try:
@@ -183,7 +187,7 @@ def run_once(argv: list[str], stdin: bytes, timeout: float) -> tuple[int, bytes,
             out, err = proc.communicate(timeout=5)
         except subprocess.TimeoutExpired:  # a descendant that escaped the group still holds the pipes
             out, err = b"", b""
-        raise TimeoutError(err) from None
+        raise ProgramTimeout(err) from None
     return proc.returncode, out, err
 
 
@@ -214,6 +218,10 @@ class _StderrCollector(threading.Thread):
 class ServerDied(Exception):
     """The server exited, was killed or desynchronized; it must be restarted for the next scene."""
 
+    def __init__(self, reason: str, quit_cleanly: bool = False):
+        super().__init__(reason)
+        self.quit_cleanly = quit_cleanly  # it exited with status 0 before replying at all
+
 
 @dataclass
 class _Server:
@@ -222,6 +230,7 @@ class _Server:
     argv: list[str]
     proc: subprocess.Popen = field(init=False)
     stderr: _StderrCollector = field(init=False)
+    exchanges: int = 0  # replies received so far
 
     def __post_init__(self):
         self.proc = subprocess.Popen(self.argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
@@ -234,7 +243,7 @@ class _Server:
         return self.proc.poll() is None
 
     def exchange(self, request: bytes, timeout: float, limit: int) -> bytes:
-        """Send one request line, return the reply payload. Raises TimeoutError or ServerDied(reason)."""
+        """Send one request line, return the reply payload. Raises ProgramTimeout or ServerDied(reason)."""
         deadline = time.monotonic() + timeout
         stdin, stdout = self.proc.stdin.fileno(), self.proc.stdout.fileno()
         pending = memoryview(request)
@@ -255,32 +264,33 @@ class _Server:
                     break
                 left = deadline - time.monotonic()
                 if left <= 0:
-                    raise TimeoutError
+                    raise ProgramTimeout(b"")
                 for key, _ in sel.select(left):
                     if key.fd == stdin:
                         try:
                             pending = pending[os.write(stdin, pending):]
                         except BrokenPipeError:
-                            raise ServerDied(self._gone("closed its stdin before reading the request")) from None
+                            raise self._died("closed its stdin before reading the request", not received) from None
                         if not pending:
                             sel.unregister(stdin)
                     else:
                         chunk = os.read(stdout, 1 << 20)
                         if not chunk:
                             got = f"{len(received)} of {need}" if need is not None else f"{len(received)}"
-                            raise ServerDied(self._gone(f"closed its stdout after {got} reply bytes"))
+                            raise self._died(f"closed its stdout after {got} reply bytes", not received)
                         received += chunk
+        self.exchanges += 1
         if len(received) > need:
             raise ServerDied(f"wrote {len(received) - need} bytes more than its "
                              f"{need - REPLY_LENGTH.size}-byte reply announced")
         return bytes(received[REPLY_LENGTH.size:need])
 
-    def _gone(self, what: str) -> str:
+    def _died(self, what: str, nothing_received: bool) -> ServerDied:
         try:
             rc = self.proc.wait(timeout=2)
         except subprocess.TimeoutExpired:
-            return what
-        return f"{what}; it {exit_reason(rc)}"
+            return ServerDied(what)
+        return ServerDied(f"{what}; it {exit_reason(rc)}", quit_cleanly=nothing_received and rc == 0)
 
     def stop(self, grace: float = 2.0) -> None:
         try:
@@ -360,7 +370,7 @@ class ExecBackend:
         self.who = Path(self.argv[0]).name
         self._info, described_serve = self._describe(describe_timeout)
         self.serve = described_serve if serve is None else serve
-        self.name = self._info.name
+        self.name = self.who = self._info.name
         self._server: _Server | None = None
         self._closed = False
 
@@ -377,7 +387,7 @@ class ExecBackend:
                                      f"chmod +x {self.argv[0]}") from None
         except OSError as e:
             raise BackendUnavailable(f"exec backend: cannot start {self.argv[0]!r}: {e.strerror}") from None
-        except TimeoutError as e:
+        except ProgramTimeout as e:
             raise BackendUnavailable(f"{self.who} --describe did not finish within {timeout:g} s; "
                                      f"{stderr_tail(e.args[0] if e.args else b'')}") from None
         fields: dict = {"name": self.who}
@@ -417,7 +427,7 @@ class ExecBackend:
     def _render_once(self, scene: Scene, request: bytes) -> np.ndarray:
         try:
             rc, out, err = run_once(self.argv, request, self.timeout)
-        except TimeoutError as e:
+        except ProgramTimeout as e:
             raise BackendError(f"{self.who} timed out after {self.timeout:g} s on scene {scene.id}; "
                                f"{stderr_tail(e.args[0] if e.args else b'')}") from None
         except OSError as e:
@@ -429,26 +439,40 @@ class ExecBackend:
         except BackendError as e:
             raise BackendError(f"{e} (scene {scene.id}); {stderr_tail(err)}") from None
 
-    def _render_served(self, scene: Scene, request: bytes) -> np.ndarray:
+    def _start_server(self) -> _Server:
         if self._server is not None and not self._server.alive():
-            self._drop_server(kill=False)  # it died after its last reply: restart it
+            self._drop_server(kill=False)  # it exited after its last reply: restart it
         if self._server is None:
             try:
                 self._server = _Server(self.argv + ["--serve"])
             except OSError as e:
                 raise BackendError(f"{self.who} --serve: cannot start: {e.strerror or e}") from None
-        server = self._server
+        return self._server
+
+    def _render_served(self, scene: Scene, request: bytes) -> np.ndarray:
+        server = self._start_server()
+        fresh = server.exchanges == 0
         mark = server.stderr.total
         try:
-            payload = server.exchange(request, self.timeout, max_reply_bytes(scene))
-        except TimeoutError:
+            try:
+                payload = server.exchange(request, self.timeout, max_reply_bytes(scene))
+            except ServerDied as e:
+                if fresh or not e.quit_cleanly:
+                    raise
+                # A reused server that quit with status 0 without a word (e.g. it serves a fixed number of scenes
+                # and exited just as this request came): not this scene's fault, so one fresh server gets it.
+                self._drop_server(kill=False)
+                server = self._start_server()
+                mark = server.stderr.total
+                payload = server.exchange(request, self.timeout, max_reply_bytes(scene))
+        except ProgramTimeout:
             self._drop_server(kill=True)
             raise BackendError(f"{self.who} --serve timed out after {self.timeout:g} s on scene {scene.id} "
-                               f"(server killed; restarted for the next scene); "
+                               f"(server killed; it is restarted for the next scene); "
                                f"{stderr_tail(server.stderr.since(mark))}") from None
         except ServerDied as e:
             self._drop_server(kill=True)
-            raise BackendError(f"{self.who} --serve {e} on scene {scene.id} (restarted for the next scene); "
+            raise BackendError(f"{self.who} --serve {e} on scene {scene.id} (the server is restarted for the next scene); "
                                f"{stderr_tail(server.stderr.since(mark))}") from None
         try:
             return decode_image(payload, scene, self.who)

@@ -1,0 +1,353 @@
+"""The exec adapter (process protocol v1): the C example rasterizer against hand-computed images, and programs that
+misbehave in every way the protocol names, each of which must become a BackendError quoting its stderr while the
+next scene still renders."""
+
+from __future__ import annotations
+
+import shlex
+import shutil
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from glconform.backends.base import BackendError, BackendUnavailable
+from glconform.backends.external import ExecBackend, decode_image, scene_request
+from glconform.backends.plugins import load_backend
+from glconform.scene import Draw, Scene
+from glconform.scene.matrices import ortho, pixel_ortho, translate
+
+ROOT = Path(__file__).resolve().parent.parent
+C_EXAMPLE = ROOT / "examples" / "c-rasterizer"
+CC_HINT = "install a C compiler: apt-get install gcc (or build-essential)"
+
+
+# ------------------------------------------------------------------------------------------------ the C example
+
+@pytest.fixture(scope="module")
+def softrast(tmp_path_factory) -> Path:
+    """examples/c-rasterizer built with cc, exactly as its README's direct command does."""
+    cc = shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
+    if cc is None:
+        pytest.skip(f"no C compiler on PATH; {CC_HINT}")
+    out = tmp_path_factory.mktemp("softrast") / "softrast"
+    build = subprocess.run([cc, "-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", "-o", str(out),
+                            str(C_EXAMPLE / "src" / "softrast.c"), str(C_EXAMPLE / "src" / "json.c"), "-lm"],
+                           capture_output=True, text=True)
+    assert build.returncode == 0, build.stderr
+    return out
+
+
+@pytest.fixture(params=["serve", "one-shot"])
+def c_backend(request, softrast):
+    args = "" if request.param == "serve" else " --no-serve"
+    backend = load_backend(f"exec:{shlex.quote(str(softrast))}{args}")
+    assert backend.serve == (request.param == "serve")
+    yield backend
+    backend.close()
+
+
+def scene_of(*draws: Draw, size=(8, 8), **kw) -> Scene:
+    w, h = size
+    kw.setdefault("projection", pixel_ortho(w, h))
+    return Scene(id=kw.pop("id", "test/adapter"), width=w, height=h, draws=draws, **kw)
+
+
+def covered(image: np.ndarray, clear=(0, 0, 0)) -> set[tuple[int, int]]:
+    """(x, y) window coordinates of the pixels whose colour is not the clear colour."""
+    ys, xs = np.nonzero(np.any(image[:, :, :3] != clear, axis=2))
+    return set(zip(xs.tolist(), ys.tolist()))
+
+
+GREEN = (0.0, 1.0, 0.0, 1.0)
+RED = (1.0, 0.0, 0.0, 1.0)
+
+
+def test_describe(c_backend):
+    info = c_backend.describe()
+    assert (info.name, info.kind, info.subpixel_bits) == ("softrast", "exec", 4)
+    assert info.features == {"lines", "triangles", "flat_shading", "additive_blend"}
+    assert ("mode: serve" in info.notes) == c_backend.serve
+
+
+def test_bresenham_line_draws_both_endpoints(c_backend):
+    # Window (1.5, 1.5) -> (6.5, 3.5): the pixels holding the endpoints are (1, 1) and (6, 3); dx = 5, dy = 2.
+    # Bresenham picks y = round(x * 2/5) (0.4, 0.8, 1.2, 1.6 -> 0, 1, 1, 2) and draws both ends: 6 fragments.
+    # Diamond-exit would stop before (6, 3), whose diamond holds the last endpoint.
+    image = c_backend.render(scene_of(Draw("lines", ((1.5, 1.5), (6.5, 3.5)), (GREEN, GREEN))))
+    assert covered(image) == {(1, 1), (2, 1), (3, 2), (4, 2), (5, 3), (6, 3)}
+    assert image[1, 1].tolist() == [0, 255, 0, 255]
+
+
+def test_horizontal_line_and_strip_joint(c_backend):
+    # A strip (1.5,1.5) -> (4.5,1.5) -> (4.5,4.5) with additive blending: both segments draw the shared pixel (4, 1).
+    quarter = (0.25, 0.25, 0.25, 0.25)
+    image = c_backend.render(scene_of(Draw("line_strip", ((1.5, 1.5), (4.5, 1.5), (4.5, 4.5)), (quarter,) * 3),
+                                      blend="additive", clear_color=(0, 0, 0, 0)))
+    assert covered(image) == {(1, 1), (2, 1), (3, 1), (4, 1), (4, 2), (4, 3), (4, 4)}
+    assert image[1, 4, 0] == 128 and image[1, 1, 0] == 64 and image[4, 4, 0] == 64  # round(0.25 * 255) = 64
+
+
+def test_triangle_inclusive_edges_through_matrices(c_backend):
+    # Object (0,0),(3,0),(0,3) moved by (0.5, 0.5) and projected by ortho(0,4,0,4) onto 8x8 pixels: window
+    # (1,1),(7,1),(1,7). Centres (i+.5, j+.5) with i, j >= 1 and i+j+1 <= 8; ">= 0" keeps the hypotenuse centres.
+    scene = scene_of(Draw("triangles", ((0, 0), (3, 0), (0, 3)), (RED,) * 3),
+                     projection=ortho(0, 4, 0, 4), modelview=translate(0.5, 0.5, 0))
+    expected = {(i, j) for i in range(1, 8) for j in range(1, 8) if i + j <= 7}
+    assert len(expected) == 21
+    assert covered(c_backend.render(scene)) == expected
+
+
+def test_shared_edge_is_drawn_twice(c_backend):
+    # Two triangles share the diagonal (1,1)-(7,7); additive blending counts the hits. Centres on the diagonal
+    # (i+.5, i+.5), i = 1..6, are on the shared edge: an inclusive test draws them twice (a double hit).
+    c = (0.25, 0.0, 0.0, 0.25)
+    scene = scene_of(Draw("triangles", ((1, 1), (7, 1), (7, 7), (1, 1), (7, 7), (1, 7)), (c,) * 6),
+                     blend="additive", clear_color=(0, 0, 0, 0))
+    image = c_backend.render(scene)
+    red = image[:, :, 0]
+    assert {(x, y) for y, x in zip(*np.nonzero(red == 128))} == {(i, i) for i in range(1, 7)}
+    assert np.count_nonzero(red == 64) == 36 - 6
+    assert np.count_nonzero(red) == 36
+
+
+def test_smooth_and_flat_colour(c_backend):
+    # Smooth: window-space barycentrics of (0,0),(8,0),(0,8) at centre (4.5, 2.5) are (0.125, 0.5625, 0.3125).
+    tri = Draw("triangles", ((0, 0), (8, 0), (0, 8)), ((1, 0, 0, 1), (0, 1, 0, 1), (0, 0, 1, 1)))
+    pixel = c_backend.render(scene_of(tri))[2, 4].astype(int)
+    assert np.abs(pixel - (32, 143, 80, 255)).max() <= 1  # 0.125*255 = 31.9, 0.5625*255 = 143.4, 0.3125*255 = 79.7
+    # Flat: a strip's triangle i takes the colour of vertex i+2.
+    colors = ((1, 0, 0, 1), (0, 1, 0, 1), (0, 0, 1, 1), (1, 1, 0, 1))
+    strip = Draw("triangle_strip", ((1, 1), (7, 1), (1, 7), (7, 7)), colors)
+    image = c_backend.render(scene_of(strip, shade_model="flat"))
+    assert image[2, 2].tolist() == [0, 0, 255, 255]    # lower-left triangle (v0, v1, v2)
+    assert image[5, 5].tolist() == [255, 255, 0, 255]  # upper-right triangle (v2, v1, v3)
+
+
+def test_serve_and_one_shot_agree(softrast):
+    scenes = [scene_of(Draw("triangle_fan", ((4, 4), (7, 1), (7, 7), (1, 7)), ((1, 0.5, 0.25, 1),) * 4), id="a"),
+              scene_of(Draw("line_loop", ((1.5, 1.5), (6.5, 2.5), (3.5, 6.5)), (GREEN,) * 3), id="b")]
+    with ExecBackend([str(softrast)], serve=True) as served, ExecBackend([str(softrast)], serve=False) as once:
+        for scene in scenes:
+            assert np.array_equal(served.render(scene), once.render(scene))
+
+
+def test_c_program_rejects_bad_json(softrast):
+    result = subprocess.run([str(softrast)], input=b'{"width": 8, "height": [', capture_output=True)
+    assert result.returncode == 1
+    assert b"not valid JSON" in result.stderr
+    result = subprocess.run([str(softrast)], input=b'{"width": 0, "height": 4, "draws": []}', capture_output=True)
+    assert result.returncode == 1 and b"width" in result.stderr
+    # In serve mode a bad request gets a GLCE error reply and the server keeps serving.
+    good = scene_request(scene_of(Draw("lines", ((1.5, 1.5), (3.5, 1.5)), (GREEN, GREEN)), size=(4, 2)))
+    result = subprocess.run([str(softrast), "--serve"], input=b"[1, 2\n" + good, capture_output=True)
+    out = result.stdout
+    first = int.from_bytes(out[:8], "little")
+    assert out[8:12] == b"GLCE" and b"not valid JSON" in out[12:8 + first]
+    rest = out[8 + first:]
+    assert int.from_bytes(rest[:8], "little") == 16 + 4 * 2 * 4 and rest[8:12] == b"GLCR"
+
+
+# ------------------------------------------------------------------------------------------------ misbehaviour
+
+MISBEHAVING = textwrap.dedent(r'''
+    """A protocol-v1 program that misbehaves as the scene id's first component says."""
+    import json, os, signal, struct, sys, time, zlib
+
+    def raw(scene, width=None, height=None):
+        w = scene["width"] if width is None else width
+        h = scene["height"] if height is None else height
+        pixel = bytes(round(v * 255) for v in scene["clear_color"])
+        return struct.pack("<4sIII", b"GLCR", 1, w, h) + pixel * (w * h)
+
+    def png(scene):
+        # Top-down rows as PNG stores them: row 0 of the file is the top row; the bottom row is made red.
+        w, h = scene["width"], scene["height"]
+        rows = [b"\0" + (b"\x00\x00\xff\xff" if y < h - 1 else b"\xff\x00\x00\xff") * w for y in range(h)]
+        chunk = lambda kind, data: (struct.pack(">I", len(data)) + kind + data
+                                    + struct.pack(">I", zlib.crc32(kind + data)))
+        return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 6, 0, 0, 0))
+                + chunk(b"IDAT", zlib.compress(b"".join(rows))) + chunk(b"IEND", b""))
+
+    def reply(scene, serving):
+        how = scene["id"].split("/")[0]
+        sys.stderr.write(f"misbehave: {how}\n")
+        sys.stderr.flush()
+        if how == "sleep":
+            time.sleep(60)
+        if how == "exit1":
+            sys.exit(1)
+        if how == "crash":
+            os.kill(os.getpid(), signal.SIGSEGV)
+        if how == "garbage":
+            return b"this is not an image at all\n" * 3, "unframed" if serving else None
+        if how == "half":
+            full = raw(scene)
+            return full[: len(full) // 2], len(full)  # serving: announce the whole, send half, die
+        if how == "wrongsize":
+            return raw(scene, width=scene["width"] + 1), None
+        if how == "png":
+            return png(scene), None
+        if how == "halfpng":
+            data = png(scene)
+            return data[: len(data) - 20], None
+        if how == "error":
+            return b"GLCEno such feature: teapots", None
+        return raw(scene), None
+
+    args = sys.argv[1:]
+    if "--describe" in args:
+        print(json.dumps({"protocol": 1, "name": "misbehaving", "serve": "serve" in args}))
+    elif "--serve" in args:
+        for line in sys.stdin.buffer:
+            data, announced = reply(json.loads(line), True)
+            if announced != "unframed":
+                sys.stdout.buffer.write(struct.pack("<Q", len(data) if announced is None else announced))
+            sys.stdout.buffer.write(data)
+            sys.stdout.buffer.flush()
+            if isinstance(announced, int):
+                sys.exit(3)
+    else:
+        data, _ = reply(json.load(sys.stdin), False)
+        sys.stdout.buffer.write(data)
+''')
+
+TIMEOUT = 1.5  # seconds; the "sleep" program sleeps 60
+
+
+@pytest.fixture(scope="module")
+def misbehaving_script(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("misbehaving") / "misbehaving.py"
+    path.write_text(MISBEHAVING)
+    return path
+
+
+@pytest.fixture(params=["serve", "one-shot"])
+def misbehaving(request, misbehaving_script):
+    argv = [sys.executable, str(misbehaving_script)] + (["serve"] if request.param == "serve" else [])
+    backend = ExecBackend(argv, timeout=TIMEOUT)
+    assert backend.serve == (request.param == "serve")
+    yield backend
+    backend.close()
+
+
+def tiny(how: str) -> Scene:
+    return scene_of(Draw("lines", ((0.5, 0.5), (2.5, 0.5))), size=(3, 2), id=f"{how}/case",
+                    clear_color=(0.2, 0.4, 0.6, 1.0))
+
+
+CLEAR = [51, 102, 153, 255]  # round((0.2, 0.4, 0.6, 1) * 255)
+
+CASES = {
+    "sleep": (r"timed out after 1\.5 s", r"timed out after 1\.5 s"),
+    "exit1": (r"exited with status 1", r"closed its stdout after 0 reply bytes; it exited with status 1"),
+    "crash": (r"killed by signal 11 \(SIGSEGV\)", r"killed by signal 11 \(SIGSEGV\)"),
+    "garbage": (r"not an image: output starts with b'this is not", r"not a length-prefixed reply"),
+    "half": (r"truncated GLCR image: 4 of 24 pixel bytes",
+             r"closed its stdout after 28 of 48 reply bytes; it exited with status 3"),
+    "wrongsize": (r"image of 4x2; the scene is 3x2", r"image of 4x2; the scene is 3x2"),
+    "halfpng": (r"truncated PNG", r"truncated PNG"),
+    "error": (r"reported an error: no such feature: teapots", r"reported an error: no such feature: teapots"),
+}
+
+
+@pytest.mark.parametrize("how", sorted(CASES))
+def test_misbehaviour_is_an_error_and_the_next_scene_renders(misbehaving, how):
+    one_shot, served = CASES[how]
+    with pytest.raises(BackendError, match=served if misbehaving.serve else one_shot) as caught:
+        misbehaving.render(tiny(how))
+    message = str(caught.value)
+    assert f"{how}/case" in message                # names the scene
+    assert f"misbehave: {how}" in message          # and quotes the program's stderr
+    image = misbehaving.render(tiny("ok"))         # the run goes on (a dead server is restarted)
+    assert image.shape == (2, 3, 4) and (image == CLEAR).all()
+
+
+def test_png_output_is_read_with_gl_row_order(misbehaving):
+    image = misbehaving.render(tiny("png"))
+    assert image[0].tolist() == [[255, 0, 0, 255]] * 3  # the PNG's last (bottom) row is row 0 here
+    assert image[1].tolist() == [[0, 0, 255, 255]] * 3
+
+
+def test_server_serves_many_scenes_in_one_process(misbehaving_script):
+    with ExecBackend([sys.executable, str(misbehaving_script), "serve"], timeout=5) as backend:
+        backend.render(tiny("ok"))
+        pid = backend._server.proc.pid
+        for _ in range(5):
+            backend.render(tiny("ok"))
+        assert backend._server.proc.pid == pid
+
+
+def test_decode_rejects_trailing_bytes_and_unknown_versions():
+    scene = tiny("ok")
+    good = b"GLCR" + (1).to_bytes(4, "little") + (3).to_bytes(4, "little") + (2).to_bytes(4, "little") + bytes(24)
+    assert decode_image(good, scene, "p").shape == (2, 3, 4)
+    with pytest.raises(BackendError, match="2 bytes after the GLCR image"):
+        decode_image(good + b"xx", scene, "p")
+    with pytest.raises(BackendError, match="GLCR image version 2"):
+        decode_image(b"GLCR" + (2).to_bytes(4, "little") + good[8:], scene, "p")
+    with pytest.raises(BackendError, match="wrote no image"):
+        decode_image(b"", scene, "p")
+
+
+# ------------------------------------------------------------------------------------------------ describe
+
+def describe_program(tmp_path: Path, body: str) -> list[str]:
+    path = tmp_path / "describe.py"
+    path.write_text(textwrap.dedent(body))
+    return [sys.executable, str(path)]
+
+
+@pytest.mark.parametrize("output, reason", [
+    ('print("hello")', "printed no JSON object"),
+    ('print(\'{"protocol": 2}\')', "protocol 2; this glconform speaks protocol 1"),
+    ('print(\'{"features": ["lines", "teapots"]}\')', "unknown feature.s. teapots; allowed: lines"),
+    ('print(\'{"subpixel_bits": "eight"}\')', "subpixel_bits must be an integer 0 to 24"),
+    ('print(\'{"colour": "blue"}\')', "unknown field.s. colour; allowed: protocol, name"),
+    ('import time; time.sleep(60)', "did not finish within 1 s"),
+])
+def test_bad_describe_makes_the_backend_unavailable(tmp_path, output, reason):
+    with pytest.raises(BackendUnavailable, match=reason):
+        ExecBackend(describe_program(tmp_path, output), describe_timeout=1)
+
+
+def test_program_without_describe_gets_defaults(tmp_path):
+    argv = describe_program(tmp_path, """
+        import sys
+        if "--describe" in sys.argv:
+            sys.exit("unknown option --describe")
+    """)
+    backend = ExecBackend(argv)
+    info = backend.describe()
+    assert info.name == Path(sys.executable).name and backend.serve is False  # the program's file name
+    assert "--describe exited with status 1; defaults used" in info.notes
+    assert {"lines", "triangles", "lighting"} <= info.features  # tried on everything
+
+
+def test_exec_spec_errors(tmp_path):
+    with pytest.raises(BackendUnavailable, match="no such program 'no/such/rasterizer'"):
+        load_backend("exec:no/such/rasterizer --fast")
+    with pytest.raises(BackendUnavailable, match="is not on PATH"):
+        load_backend("exec:glconform-no-such-program-anywhere")
+    with pytest.raises(BackendUnavailable, match="no program"):
+        load_backend("exec:  ")
+    with pytest.raises(BackendUnavailable, match="quotation"):
+        load_backend("exec:prog 'unclosed")
+    script = tmp_path / "not-executable"
+    script.write_text("#!/bin/sh\n")
+    with pytest.raises(BackendUnavailable, match="not executable"):
+        load_backend(f"exec:{script}")
+
+
+def test_arguments_reach_the_program_unsplit_by_any_shell(tmp_path, misbehaving_script):
+    # A spaced argument quoted in the spec stays one argument; shell syntax is not interpreted.
+    argv_dump = tmp_path / "argv.py"
+    argv_dump.write_text(textwrap.dedent("""
+        import json, sys
+        print(json.dumps({"protocol": 1, "name": json.dumps(sys.argv[1:])}))
+    """))
+    backend = load_backend(f"exec:{shlex.quote(sys.executable)} {shlex.quote(str(argv_dump))} 'a b' '$HOME;' '|x'")
+    assert backend.name == '["a b", "$HOME;", "|x", "--describe"]'
