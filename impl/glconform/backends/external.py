@@ -203,7 +203,13 @@ class _StderrCollector(threading.Thread):
 
     def run(self):
         fd = self.stream.fileno()
-        while chunk := os.read(fd, 65536):
+        while True:
+            try:
+                chunk = os.read(fd, 65536)
+            except OSError:
+                return
+            if not chunk:
+                return
             with self.lock:
                 self.data += chunk
                 self.total += len(chunk)
@@ -260,7 +266,7 @@ class _Server:
                                          f"scene ({limit}): not a length-prefixed reply (it starts with "
                                          f"{bytes(received[:16])!r})")
                     need = REPLY_LENGTH.size + length
-                if need is not None and len(received) >= need:
+                if need is not None and len(received) >= need and not pending:
                     break
                 left = deadline - time.monotonic()
                 if left <= 0:
@@ -269,7 +275,7 @@ class _Server:
                     if key.fd == stdin:
                         try:
                             pending = pending[os.write(stdin, pending):]
-                        except BrokenPipeError:
+                        except OSError:  # EPIPE: it closed stdin or exited
                             raise self._died("closed its stdin before reading the request", not received) from None
                         if not pending:
                             sel.unregister(stdin)
@@ -304,6 +310,8 @@ class _Server:
             self.proc.wait()
         self.stderr.join(timeout=1)
         self.proc.stdout.close()
+        if not self.stderr.is_alive():  # else a descendant still holds the pipe; the daemon thread ends with it
+            self.proc.stderr.close()
 
     def kill(self) -> None:
         _kill_group(self.proc)
