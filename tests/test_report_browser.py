@@ -10,8 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from test_report import EVIL_ID, H, standard_results, two_runs, write_run
+from test_report import EVIL_ID, H, result, standard_results, two_runs, write_run
 
+from glconform.compare.verdict import FAIL, PASS
 from glconform.report import build_comparison, build_report
 
 CHROMIUM = Path("/usr/bin/chromium")
@@ -199,3 +200,21 @@ def test_comparison_page(browser, tmp_path):
     browser.find_element(By.CSS_SELECTOR, 'tr.change[data-id="lines/d"] a[href^="b/"]').click()
     WebDriverWait(browser, 10).until(lambda d: d.execute_script(
         "var t = document.querySelector('#panel-title .scene-id'); return t && t.textContent === 'lines/d';"))
+
+
+def test_long_lists_are_listed_a_page_at_a_time(browser, tmp_path):
+    results = [(result(f"lines/p{n:03d}", "mesa", FAIL if n % 3 == 0 else PASS), {}) for n in range(450)]
+    open_page(browser, build_report(write_run(tmp_path / "run", results)))
+    assert text(browser, "f-count") == "showing 450 of 450"
+    assert len(visible_rows(browser)) == 200
+    more = browser.find_element(By.ID, "more-rows")
+    assert more.text == "show 200 more (250 not listed yet)"
+    browser.execute_script("arguments[0].click()", more)
+    assert len(visible_rows(browser)) in (400, 450)  # scrolling to the button may list the last page too
+    # filters and search look at every result, listed or not
+    browser.find_element(By.ID, "f-search").send_keys("p449")
+    assert visible_rows(browser) == [("lines/p449", "pass")]
+    browser.find_element(By.ID, "f-search").clear()
+    browser.find_element(By.ID, "f-failures").click()
+    assert text(browser, "f-count") == "showing 150 of 450" and len(visible_rows(browser)) == 150
+    assert not browser.find_element(By.ID, "results-more").is_displayed()

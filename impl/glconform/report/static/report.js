@@ -21,6 +21,8 @@
   var details = {};       // n -> data file contents
   var waiting = {};       // n -> callbacks for a data file still loading
   var cur = null;         // the open scene panel's state
+  var rendered = 0;       // how many of `shown` are in the table: rows are added a page at a time, because
+  var PAGE = 200;         // laying out 2000 table rows at once costs the browser about half a second
 
   function $(id) { return document.getElementById(id); }
 
@@ -121,10 +123,26 @@
     var f = filters();
     shown = index.results.filter(function (e) { return matches(e, f); });
     shown.sort(SORTS[f.sort] || SORTS.severity);
-    $('results-body').replaceChildren.apply($('results-body'), shown.map(rowFor));
+    rendered = Math.min(PAGE, shown.length);
+    $('results-body').replaceChildren.apply($('results-body'), shown.slice(0, rendered).map(rowFor));
     $('results-empty').hidden = shown.length > 0;
     $('f-count').textContent = 'showing ' + shown.length + ' of ' + index.results.length;
+    updateMore();
     G.lastFilterMs = performance.now() - t0;
+  }
+
+  function renderMore() {
+    if (rendered >= shown.length) return;
+    var next = shown.slice(rendered, rendered + PAGE);
+    rendered += next.length;
+    $('results-body').append.apply($('results-body'), next.map(rowFor));
+    updateMore();
+  }
+
+  function updateMore() {
+    var left = shown.length - rendered;
+    $('results-more').hidden = left <= 0;
+    $('more-rows').textContent = 'show ' + Math.min(PAGE, left) + ' more (' + left + ' not listed yet)';
   }
 
   function setFilters(values) {
@@ -139,6 +157,11 @@
     ['f-failures', 'f-verdict', 'f-expectation', 'f-category', 'f-backend', 'f-family', 'f-sort'].forEach(
       function (id) { $(id).addEventListener('change', apply); });
     $('f-search').addEventListener('input', apply);
+    $('more-rows').addEventListener('click', renderMore);
+    if (window.IntersectionObserver) {  // scrolling to the end of the list lists the next page
+      new IntersectionObserver(function (seen) { if (seen[0].isIntersecting) renderMore(); })
+        .observe($('results-more'));
+    }
     $('filters').addEventListener('submit', function (ev) { ev.preventDefault(); });
     $('f-reset').addEventListener('click', function () { setFilters({}); $('f-sort').value = 'severity'; apply(); });
     document.querySelectorAll('#results th[data-sort]').forEach(function (th) {
