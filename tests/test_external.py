@@ -22,7 +22,7 @@ from glconform.scene.matrices import ortho, pixel_ortho, translate
 
 ROOT = Path(__file__).resolve().parent.parent
 C_EXAMPLE = ROOT / "examples" / "c-rasterizer"
-CC_HINT = "install a C compiler: apt-get install gcc (or build-essential)"
+CC_HINT = "install a C compiler and make: apt-get install gcc make"
 
 
 # ------------------------------------------------------------------------------------------------ the C example
@@ -39,6 +39,16 @@ def softrast(tmp_path_factory) -> Path:
                            capture_output=True, text=True)
     assert build.returncode == 0, build.stderr
     return out
+
+
+def test_makefile_builds_the_example(tmp_path):
+    make = shutil.which("make")
+    if make is None or not (shutil.which("cc") or shutil.which("gcc")):
+        pytest.skip(f"make or cc missing; {CC_HINT}")
+    build = subprocess.run([make, "-C", str(C_EXAMPLE), f"BUILD={tmp_path}"], capture_output=True, text=True)
+    assert build.returncode == 0, build.stderr
+    describe = subprocess.run([str(tmp_path / "softrast"), "--describe"], capture_output=True, text=True)
+    assert '"name": "softrast"' in describe.stdout
 
 
 @pytest.fixture(params=["serve", "one-shot"])
