@@ -310,10 +310,16 @@ class ModernGLRenderer:
 
     def _framebuffer(self, width: int, height: int):
         if self._size != (width, height):
-            if self._fbo is not None:
-                self._fbo.release()
+            old = self._fbo
+            # Make the new framebuffer current before deleting the old one: binding a deleted framebuffer name
+            # (which moderngl would restore) is GL_INVALID_OPERATION in a core profile.
             self._fbo = self._ctx.framebuffer(color_attachments=[self._ctx.renderbuffer((width, height), 4)],
                                               depth_attachment=self._ctx.depth_renderbuffer((width, height)))
+            self._fbo.use()
+            if old is not None:
+                for attachment in (*old.color_attachments, old.depth_attachment):
+                    attachment.release()
+                old.release()
             self._size = (width, height)
         return self._fbo
 

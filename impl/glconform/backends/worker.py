@@ -59,7 +59,12 @@ class WorkerBackend:
         self._conn = None
         self._stderr_path: str | None = None
         self._info: BackendInfo | None = None
-        self.restarts = 0  # workers started after the first (crash or hang recovery), for reports and tests
+        self.starts = 0  # worker processes started so far
+
+    @property
+    def restarts(self) -> int:
+        """Workers started after the first (after a crash, hang or close), for reports and tests."""
+        return max(self.starts - 1, 0)
 
     # -- Backend protocol ------------------------------------------------------------------------------------------
 
@@ -125,9 +130,8 @@ class WorkerBackend:
         return self._proc is not None and self._proc.is_alive()
 
     def _start(self) -> None:
-        if self._proc is not None:
-            self._kill()
-            self.restarts += 1
+        self._kill()
+        self.starts += 1
         if self._stderr_path is None:
             fd, self._stderr_path = tempfile.mkstemp(prefix=f"glconform-{self.name.replace('/', '_')}-",
                                                      suffix=".stderr")
@@ -138,7 +142,7 @@ class WorkerBackend:
                 "env": self.spec.env}
         proc = self._ctx.Process(target=child_main, args=(child_conn, json.dumps(spec), self._stderr_path),
                                  name=f"glconform-{self.name}", daemon=True)
-        proc.start()
+        _start_process(proc, self.name)
         child_conn.close()  # so that the worker's death reads as EOF here
         self._proc, self._conn = proc, parent_conn
         if not parent_conn.poll(self.spec.start_timeout):
@@ -217,7 +221,7 @@ def call_in_worker(target: str, env: dict, timeout: float = 60.0, **kwargs):
     proc = ctx.Process(target=_call_child, args=(child_conn, target, json.dumps(env), json.dumps(kwargs), stderr_path),
                        name=f"glconform-probe-{target}", daemon=True)
     try:
-        proc.start()
+        _start_process(proc, target)
         child_conn.close()
         if not parent_conn.poll(timeout):
             raise BackendError(f"{target} did not answer within {timeout:g} s")
@@ -235,10 +239,23 @@ def call_in_worker(target: str, env: dict, timeout: float = 60.0, **kwargs):
         raise BackendError(f"{e}\n--- worker stderr (tail) ---\n{tail}" if tail else str(e)) from None
     finally:
         parent_conn.close()
-        if proc.is_alive():
-            proc.kill()
-        proc.join(5.0)
+        child_conn.close()
+        if proc.pid is not None:
+            if proc.is_alive():
+                proc.kill()
+            proc.join(5.0)
         os.unlink(stderr_path)
+
+
+def _start_process(proc, who: str) -> None:
+    try:
+        proc.start()
+    except RuntimeError as e:
+        # The spawn start method re-imports the main module in the child; a script without the
+        # `if __name__ == "__main__":` guard would start workers from inside that import.
+        raise BackendError(f"{who}: cannot start a worker process while the main module is being imported; "
+                           "guard the script's top level with `if __name__ == \"__main__\":` "
+                           f"({str(e).strip().splitlines()[0]})") from None
 
 
 def _call_child(conn, target: str, env_json: str, kwargs_json: str, stderr_path: str) -> None:
