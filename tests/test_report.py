@@ -366,6 +366,16 @@ def test_comparison_classifies_every_change(tmp_path):
     assert d.a_index == 3 and d.b_index == 4
 
 
+def test_comparison_trusts_equal_pixel_digests(tmp_path):
+    e, _, _ = base_images()
+    runs = []
+    for name in ("a", "b"):
+        r = result("lines/a", "mesa", PASS, stats={"actual_sha": "0123456789abcdef"})
+        runs.append(load_run(write_run(tmp_path / name, [(r, {"expected": e, "actual": e})])))
+    (runs[1].run_dir / "images" / "0-actual.png").unlink()  # not read: the digests already say "same"
+    assert compare_runs(*runs)[1]["unchanged"] == 1
+
+
 def test_comparison_page(tmp_path):
     run_a, run_b = two_runs(tmp_path)
     page = build_comparison(run_a, run_b, tmp_path / "cmp")

@@ -166,6 +166,19 @@ def test_blink_swaps_reference_and_actual(browser, report):
     assert text(browser, "caption-actual") == "actual"
 
 
+def test_zoom_magnifies_with_crisp_pixels(browser, report):
+    open_scene(browser, report, 1)
+    img = browser.find_element(By.CSS_SELECTOR, "#view-expected img")
+    assert browser.execute_script("return getComputedStyle(arguments[0]).imageRendering", img) == "pixelated"
+    width = img.size["width"]
+    assert width % 8 == 0 and width > 8  # an integer magnification of the 8-pixel-wide image
+    browser.find_element(By.TAG_NAME, "body").send_keys("+")
+    assert img.size["width"] == width + 8
+    browser.find_element(By.ID, "zoom-out").click()
+    browser.find_element(By.ID, "zoom-out").click()
+    assert img.size["width"] == width - 8 and text(browser, "zoom-label") == f"{width // 8 - 1}\u00d7"
+
+
 def test_keys_step_through_failures(browser, report):
     open_page(browser, report)
     body = browser.find_element(By.TAG_NAME, "body")

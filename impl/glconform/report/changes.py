@@ -62,12 +62,16 @@ def _file_digest(path: Path) -> str | None:
 
 
 def actual_image_change(run_a: Run, a: SceneResult, run_b: Run, b: SceneResult) -> ImageChange:
-    """Compare the two recorded actual images: equal file bytes first (cheap), then decoded pixels."""
+    """Compare the two recorded actual images: equal pixel digests (stats.actual_sha, written by runs) or equal
+    file bytes first (cheap), then decoded pixels."""
     pa, pb = a.images.get("actual"), b.images.get("actual")
     if not pa and not pb:
         return ImageChange(False, note="no actual image in either run")
     if not pa or not pb:
         return ImageChange(True, note="actual image only in run " + ("B" if pb else "A"))
+    sa, sb = a.stats.get("actual_sha"), b.stats.get("actual_sha")
+    if isinstance(sa, str) and sa and sa == sb:  # the run's digest of the pixel array: no need to read images
+        return ImageChange(False)
     fa, fb = run_a.run_dir / pa, run_b.run_dir / pb
     da, db = _file_digest(fa), _file_digest(fb)
     if da is not None and da == db:
