@@ -196,6 +196,16 @@ def test_hostile_ids_and_driver_strings_are_escaped(run_dir):
     assert "innerHTML" not in script and "insertAdjacentHTML" not in script and "document.write" not in script
 
 
+def test_report_needs_no_network(run_dir):
+    page = build_report(run_dir)
+    files = [page] + sorted((run_dir / "_report" / "static").iterdir())
+    for f in files:
+        text = f.read_text(encoding="utf-8")
+        assert not re.search(r"https?:|//cdn|@import|url\(", text), f.name
+    assert re.findall(r'(?:src|href)="([^"#]+)"', page.read_text()) == [
+        "_report/static/report.css", "_report/static/report.js", "_report/index.js"]
+
+
 def test_js_json_escapes_script_end_and_line_separators():
     text = js_json({"a": "</script><!--", "b": "x\u2028y\u2029z", "c": float("inf"), "d": "&"})
     assert "<" not in text and ">" not in text and "&" not in text

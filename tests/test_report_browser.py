@@ -94,6 +94,9 @@ def test_matrix_shows_the_counts_of_the_results(browser, report):
     news = {(c["family"], c["backend"]): (c["new"], c["expected"]) for c in cells if c["backend"]}
     assert news[("lines", "mesa")] == (1, 0) and news[("triangles", "mesa")] == (0, 1)
     assert text(browser, "f-count") == "showing 7 of 7"
+    loaded = browser.execute_script(
+        "return Array.from(document.querySelectorAll('[src], link[href]')).map(e => e.src || e.href)")
+    assert len(loaded) >= 3 and all(url.startswith("file://") for url in loaded)
     # the driver string with a script tag is text in the backends table, and nothing ran
     assert "<script>alert('renderer')</script>" in browser.find_element(By.ID, "backends").text
 
