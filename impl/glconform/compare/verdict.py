@@ -63,7 +63,9 @@ class Finding:
     category: str
     rule: str  # e.g. "rule 1", "rule 4", "gap", "shading"
     message: str
-    pixels: tuple[tuple[int, int], ...] = ()
+    pixels: tuple[tuple[int, int], ...] = ()  # the backend's fragments involved (x, y), lower-left origin
+    primitives: tuple[tuple[int, int], ...] = ()  # (draw index, primitive index) of the segments or triangles
+    reference_pixels: tuple[tuple[int, int], ...] = ()  # the corresponding diamond-exit (reference) fragments
 
 
 @dataclass

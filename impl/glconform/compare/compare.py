@@ -1,0 +1,250 @@
+"""The comparator: (scene, expected image, actual image, tolerance) -> verdict and per-pixel category map.
+
+A pure function: it never renders. It reads the scene's geometry (the reference vertex pipeline's window-space
+primitives, diamond-exit fragments) to know which rule a differing pixel involves.
+
+Dispatch: line pixels go to the line rules (compare.lines), triangle pixels to the coverage classifier
+(compare.coverage); in a scene with both, pixels inside the reference's triangle footprint (grown by one pixel)
+are triangle pixels and the rest line pixels. What neither claims, covered in both images, meets the shading gates
+(compare.shading).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..reference.geometry import window_primitives
+from ..reference.triangles import triangle_fragments
+from ..scene import Scene
+from . import shading
+from .coverage import classify_triangles, triangle_edges
+from .lines import classify_lines
+from .pixels import PixelFacts, pixel_facts
+from .proximity import near_mask
+from .tolerance import default_tolerance, tie_band
+from .verdict import CATEGORIES, CATEGORY_INDEX, FAIL, PASS, PASS_ALLOWED, Finding, PixelReport, Tolerance, Verdict
+
+INTERIOR_MARGIN_PX = 1.0  # tolerance.interior_only: shading is not judged this close to an edge
+# categories that fail a scene (coverage and shading beyond their count gates)
+FAILING = ("diamond-exit: violation", "gap", "double hit", "coverage", "shading")
+ALLOWED = ("diamond-exit: allowed", "edge ownership")
+
+
+@dataclass
+class Comparison:
+    verdict: Verdict
+    category_map: np.ndarray  # (H, W) uint8 indices into CATEGORIES, row 0 at the bottom
+    difference: np.ndarray    # (H, W) uint8 max per-channel absolute difference
+
+
+def _rgba(v) -> tuple[int, int, int, int]:
+    return tuple(int(c) for c in v)  # type: ignore[return-value]
+
+
+def _tuple(v) -> str:
+    return "(" + ",".join(str(int(c)) for c in v) + ")"
+
+
+def _bad_input(scene: Scene, expected, actual, tolerance: Tolerance) -> Comparison | None:
+    """Size, shape or dtype problems: a failure that says what is wrong, never a pass."""
+    want = (scene.height, scene.width, 4)
+    problems = []
+    for label, img in (("expected", expected), ("actual", actual)):
+        if not isinstance(img, np.ndarray):
+            problems.append(f"{label} image is {type(img).__name__}, not a numpy array")
+        elif img.dtype != np.uint8 or img.ndim != 3 or img.shape[2] != 4:
+            problems.append(f"{label} image is {img.dtype} {img.shape}; expected uint8 (height, width, 4)")
+        elif img.shape != want:
+            problems.append(f"{label} image is {img.shape[1]}x{img.shape[0]}; the scene is "
+                            f"{scene.width}x{scene.height}")
+    if not problems:
+        return None
+    message = "fail: size mismatch: " + "; ".join(problems)
+    cmap = np.full((scene.height, scene.width), CATEGORY_INDEX["coverage"], np.uint8)
+    return Comparison(Verdict(FAIL, message, {"coverage": int(cmap.size)}, None, tolerance,
+                              [Finding("coverage", "size", message)], {}),
+                      cmap, np.full((scene.height, scene.width), 255, np.uint8))
+
+
+def _worst(facts: PixelFacts, cats: np.ndarray, failing: list[str]) -> PixelReport | None:
+    """The pixel with the largest difference among those that failed the scene (else among all differing
+    pixels); ties go to the first in row order from the bottom row (np.argmax on the (H, W) difference)."""
+    diff = facts.diff
+    if not np.any(diff):
+        return None
+    pool = np.isin(cats, [CATEGORY_INDEX[c] for c in failing]) if failing else diff > 0
+    if not pool.any():
+        pool = diff > 0
+    p = int(np.argmax(np.where(pool, diff, -1)))
+    return PixelReport(x=p % facts.width, y=p // facts.width, expected=_rgba(facts.expected[p]),
+                       actual=_rgba(facts.actual[p]), difference=int(diff[p]), category=CATEGORIES[int(cats[p])])
+
+
+def _message(verdict: str, counts: dict[str, int], rules: list[str], worst: PixelReport | None,
+             tolerance: Tolerance, notes: list[str], stats: dict) -> str:
+    parts = []
+    for name in CATEGORIES[1:]:
+        n = counts.get(name, 0)
+        if not n:
+            continue
+        label = name
+        if name == "diamond-exit: violation" and rules:
+            label += f" ({', '.join(rules)})" if len(rules) == 1 else f" (rules {', '.join(r[5:] for r in rules)})"
+        text = f"{label} {n} px"
+        if name == "shading" and n <= tolerance.shading_count:
+            text += f" (within the count gate of {tolerance.shading_count})"
+        if name == "coverage" and n <= tolerance.coverage_count:
+            text += f" (within the count gate of {tolerance.coverage_count})"
+        parts.append(text)
+    if worst is None:
+        body = "identical"
+    elif not parts:
+        body = f"within tolerance (max difference {worst.difference} <= {tolerance.shading_lsb} LSB on " \
+               f"{int(stats.get('differing_pixels', 0))} px)"
+    else:
+        body = ", ".join(parts)
+    if worst is not None:
+        body += (f"; worst ({worst.x}, {worst.y}) expected {_tuple(worst.expected)} actual {_tuple(worst.actual)} "
+                 f"diff {worst.difference}")
+        body += f" > {tolerance.shading_lsb} LSB" if worst.category == "shading" else f" ({worst.category})"
+    if not tolerance.line_deviations and counts.get("diamond-exit: allowed"):
+        body += " (this tolerance does not accept the allowed line deviations)"
+    for note in notes:
+        body += f" [{note}]"
+    return f"{verdict}: {body}"
+
+
+def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: Tolerance | None = None,
+            subpixel_bits: int = 8, reference_bits: int | None = None, flip: bool = True) -> Comparison:
+    """Compare a backend's image with the expected (reference) image of the same scene.
+
+    subpixel_bits: the backend's GL_SUBPIXEL_BITS (for the tie band); reference_bits: the bits the expected image
+    was rendered with (default: the same, as runs render the reference at the backend's bits). tolerance: None
+    means default_tolerance(scene). flip: compute the FLIP statistic (the slowest part) when images differ."""
+    tolerance = default_tolerance(scene) if tolerance is None else tolerance
+    reference_bits = subpixel_bits if reference_bits is None else reference_bits
+    bad = _bad_input(scene, expected, actual, tolerance)
+    if bad is not None:
+        return bad
+    band = tie_band(tolerance, subpixel_bits, reference_bits)
+    tolerance = dataclasses.replace(tolerance, tie_band_px=band)  # the verdict records the band actually used
+    W, H = scene.width, scene.height
+    facts = pixel_facts(scene, expected, actual)
+    cats = np.zeros(W * H, np.uint8)
+    stats = shading.statistics(expected, actual, facts.diff)
+    stats["subpixel_bits"] = float(subpixel_bits)
+    stats["reference_bits"] = float(reference_bits)
+    diff2d = facts.diff.reshape(H, W).astype(np.uint8)
+    if not facts.differs.any():
+        if flip and shading.flip_available():
+            stats["flip_mean"] = 0.0
+        return Comparison(Verdict(PASS, "pass: identical", {}, None, tolerance, [], stats),
+                          cats.reshape(H, W), diff2d)
+
+    findings: list[Finding] = []
+    notes: list[str] = []
+    if facts.covered_e.any() and not facts.covered_a.any():
+        cats[facts.covered_e] = CATEGORY_INDEX["coverage"]
+        n = int(facts.covered_e.sum())
+        findings.append(Finding("coverage", "empty", f"the actual image holds only the clear colour; the expected "
+                                                     f"image covers {n} px"))
+        counts = {"coverage": n}
+        worst = _worst(facts, cats, ["coverage"])
+        message = f"fail: empty image (only the clear colour) where {n} px are expected; " + \
+            _message(FAIL, counts, [], worst, tolerance, [], stats).split(": ", 1)[1]
+        return Comparison(Verdict(FAIL, message, counts, worst, tolerance, findings, stats),
+                          cats.reshape(H, W), diff2d)
+
+    lines, tris, layout = window_primitives(scene, reference_bits)
+    has_lines, has_tris = len(lines.order) > 0, len(tris.order) > 0
+    line_region = np.zeros(W * H, bool)
+    tri_region = np.zeros(W * H, bool)
+    if has_lines and has_tris:
+        # the triangles' footprint in the reference, grown by a pixel to hold their edges' differences
+        _, xy, _ = triangle_fragments(tris.vertices, reference_bits, W, H)
+        foot = np.zeros((H + 2, W + 2), bool)
+        foot[xy[:, 1] + 1, xy[:, 0] + 1] = True
+        grown = np.zeros((H, W), bool)
+        for dy in (0, 1, 2):
+            for dx in (0, 1, 2):
+                grown |= foot[dy:dy + H, dx:dx + W]
+        tri_region = grown.reshape(-1)
+        line_region = ~tri_region
+    elif has_lines:
+        line_region[:] = True
+    else:
+        tri_region[:] = True
+
+    handled = np.zeros(W * H, bool)
+    rules: set[str] = set()
+    if has_lines:
+        lr = classify_lines(scene, facts, lines, layout, reference_bits, line_region)
+        cats[lr.allowed] = CATEGORY_INDEX["diamond-exit: allowed"]
+        cats[lr.violation] = CATEGORY_INDEX["diamond-exit: violation"]
+        cats[lr.coverage] = CATEGORY_INDEX["coverage"]
+        handled |= lr.handled
+        findings += lr.findings
+        notes += lr.notes if lr.violation.size or lr.allowed.size else []
+        rules = {f.rule for f in lr.findings if f.category == "diamond-exit: violation"}
+    if has_tris:
+        tr = classify_triangles(scene, facts, tris, layout, band, tri_region, tolerance.shading_lsb)
+        cats[tr.gap] = CATEGORY_INDEX["gap"]
+        cats[tr.double] = CATEGORY_INDEX["double hit"]
+        cats[tr.ownership] = CATEGORY_INDEX["edge ownership"]
+        cats[tr.coverage] = CATEGORY_INDEX["coverage"]
+        handled |= tr.handled
+        findings += tr.findings
+        notes += tr.notes
+    # no geometry at all claims a differing pixel: coverage if coverage differs
+    stray = facts.differs & ~handled & (facts.covered_e != facts.covered_a)
+    if not has_lines and not has_tris:
+        cats[stray] = CATEGORY_INDEX["coverage"]
+        handled |= stray
+
+    # shading: covered in both, not categorized above
+    candidates = facts.differs & ~handled & facts.covered_e & facts.covered_a
+    if tolerance.interior_only and has_tris:
+        p0, p1, _ = triangle_edges(tris)
+        candidates &= ~near_mask(p0, p1, INTERIOR_MARGIN_PX, W, H)
+    over = shading.gate(candidates, facts.diff, tolerance.shading_lsb)
+    cats[over] = CATEGORY_INDEX["shading"]
+    judged = facts.diff[candidates]
+    if judged.size:
+        stats["shading_max_error"] = float(judged.max())
+    stats["shading_over_gate"] = float(over.sum())
+    if over.any():
+        p = np.flatnonzero(over)
+        findings.append(Finding("shading", "shading",
+                                f"shading: {len(p)} covered pixel(s) differ by more than {tolerance.shading_lsb} LSB "
+                                f"(count gate {tolerance.shading_count}), max {int(facts.diff[p].max())}",
+                                tuple((int(q % W), int(q // W)) for q in p[:1000])))
+    if flip:
+        value = shading.flip_mean(expected, actual, diff2d)
+        if value is not None:
+            stats["flip_mean"] = value
+
+    counts = {CATEGORIES[i]: int(c) for i, c in enumerate(np.bincount(cats, minlength=len(CATEGORIES)))
+              if i > 0 and c > 0}
+    failing = []
+    for name in FAILING:
+        n = counts.get(name, 0)
+        gate = {"coverage": tolerance.coverage_count, "shading": tolerance.shading_count}.get(name, 0)
+        if n > gate:
+            failing.append(name)
+    if "diamond-exit: violation" not in failing and any(f.category == "diamond-exit: violation" for f in findings):
+        failing.append("diamond-exit: violation")
+    if not tolerance.line_deviations and counts.get("diamond-exit: allowed"):
+        failing.append("diamond-exit: allowed")
+    if failing:
+        verdict = FAIL
+    elif any(counts.get(name) for name in ALLOWED):
+        verdict = PASS_ALLOWED
+    else:
+        verdict = PASS
+    worst = _worst(facts, cats, failing)
+    message = _message(verdict, counts, sorted(rules), worst, tolerance, notes, stats)
+    return Comparison(Verdict(verdict, message, counts, worst, tolerance, findings, stats), cats.reshape(H, W),
+                      diff2d)

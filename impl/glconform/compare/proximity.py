@@ -1,0 +1,91 @@
+"""Which pixel centres lie near which window-space segments (line segments, triangle edges).
+
+Pixel (x, y) has its centre at (x + 1/2, y + 1/2) in window coordinates (GL 4.6 section 14.5.1). Candidates are
+enumerated per segment along its major axis (a few rows per column), so the cost grows with the segments' length,
+never with (pixels x segments).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# candidate cells evaluated per batch: bounds memory for long segments and wide radii
+BATCH = 1 << 22
+
+
+def point_segment_distance(px: np.ndarray, py: np.ndarray, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
+    """Euclidean distance from points (px, py) to segments p0[i] -> p1[i] ((n, 2) arrays, one per point)."""
+    d = p1 - p0
+    length2 = (d * d).sum(axis=1)
+    rx, ry = px - p0[:, 0], py - p0[:, 1]
+    t = np.where(length2 > 0, (rx * d[:, 0] + ry * d[:, 1]) / np.where(length2 > 0, length2, 1.0), 0.0)
+    t = np.clip(t, 0.0, 1.0)
+    return np.hypot(rx - t * d[:, 0], ry - t * d[:, 1])
+
+
+def segment_neighbourhood(p0: np.ndarray, p1: np.ndarray, radius: float, width: int, height: int
+                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Pixels of the viewport whose centre lies within `radius` (inclusive) of segment p0[i] -> p1[i].
+
+    p0, p1: (n, 2) float window coordinates. Returns (segment index, x, y, distance), one row per (segment, pixel)."""
+    p0 = np.asarray(p0, dtype=np.float64).reshape(-1, 2)
+    p1 = np.asarray(p1, dtype=np.float64).reshape(-1, 2)
+    n = len(p0)
+    empty = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
+    if n == 0:
+        return empty
+    d = p1 - p0
+    x_major = np.abs(d[:, 0]) >= np.abs(d[:, 1])
+    rows = np.arange(n)
+    major = np.where(x_major, 0, 1)
+    minor = 1 - major
+    u0, u1 = p0[rows, major], p1[rows, major]
+    v0 = p0[rows, minor]
+    du, dv = u1 - u0, p1[rows, minor] - v0
+    slope = np.divide(dv, du, out=np.zeros(n), where=du != 0)  # |slope| <= 1 in (major, minor) axes
+    lo_u, hi_u = np.minimum(u0, u1), np.maximum(u0, u1)
+    size_major = np.where(x_major, width, height)
+    # columns whose centre c + 1/2 is within radius of [lo_u, hi_u] along the major axis
+    c_lo = np.maximum(np.ceil(lo_u - radius - 0.5), 0).astype(np.int64)
+    c_hi = np.minimum(np.floor(hi_u + radius - 0.5), size_major - 1).astype(np.int64)
+    ncol = np.maximum(c_hi - c_lo + 1, 0)
+    # in a column the segment is within radius of minor offsets |v - v(u)| <= radius * sqrt(1 + slope^2);
+    # one more row each side covers columns past the ends, where v is taken at the clamped end
+    reach = np.ceil(radius * np.sqrt(1.0 + slope * slope)).astype(np.int64) + 1
+    nrow = 2 * reach + 1
+    cells = ncol * nrow
+    live = np.flatnonzero(cells > 0)
+    if len(live) == 0:
+        return empty
+    out = []
+    bounds = np.cumsum(cells[live])
+    first = 0
+    while first < len(live):
+        base = bounds[first - 1] if first else 0
+        last = max(int(np.searchsorted(bounds, base + BATCH, side="right")), first + 1)
+        segs = live[first:last]
+        counts = cells[segs]
+        s = np.repeat(segs, counts)
+        k = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+        col = c_lo[s] + k // nrow[s]
+        uc = np.clip(col + 0.5, lo_u[s], hi_u[s])
+        vc = v0[s] + (uc - u0[s]) * slope[s]
+        row = np.floor(vc).astype(np.int64) - reach[s] + k % nrow[s]
+        xm = x_major[s]
+        x = np.where(xm, col, row)
+        y = np.where(xm, row, col)
+        inside = (x >= 0) & (x < width) & (y >= 0) & (y < height)
+        s, x, y = s[inside], x[inside], y[inside]
+        dist = point_segment_distance(x + 0.5, y + 0.5, p0[s], p1[s])
+        near = dist <= radius
+        out.append((s[near], x[near], y[near], dist[near]))
+        first = last
+    return tuple(np.concatenate([o[i] for o in out]) for i in range(4))  # type: ignore[return-value]
+
+
+def near_mask(p0: np.ndarray, p1: np.ndarray, radius: float, width: int, height: int) -> np.ndarray:
+    """(height * width,) bool: pixel centres within radius of any of the segments."""
+    _, x, y, _ = segment_neighbourhood(p0, p1, radius, width, height)
+    mask = np.zeros(width * height, bool)
+    mask[y * width + x] = True
+    return mask

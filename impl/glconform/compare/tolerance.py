@@ -1,0 +1,61 @@
+"""Per-family default tolerances, explicit and overridable (every verdict records the one it used).
+
+The reference compared with itself is identical, so it passes under any of these; the gates are sized for what a
+conforming implementation may legitimately differ in:
+
+| family    | shading_lsb | shading_count | coverage_count | tie band          | why                                          |
+|-----------|-------------|---------------|----------------|-------------------|----------------------------------------------|
+| lines     | 2           | 0             | 0              | from subpixel bits| colour is interpolated by the fragment's t    |
+|           |             |               |                |                   | (14.5.1): implementations evaluate t at other |
+|           |             |               |                |                   | points or in fixed point, 1-2 LSB             |
+| triangles | 2           | 0             | 0              | from subpixel bits| barycentrics in float or fixed point, round  |
+|           |             |               |                |                   | vs truncate in the unorm conversion: 1-2 LSB  |
+| lighting  | 3           | 0             | 0              | from subpixel bits| the lighting equation in float32 (GL) vs      |
+|           |             |               |                |                   | float64 (reference), pow() approximations and |
+|           |             |               |                |                   | interpolation of the lit colour: up to 3 LSB  |
+
+The tie band defaults to the snapping uncertainty 2^-backend_bits + 2^-reference_bits pixels (each side rounds its
+vertices to its own grid, GL 4.6 section 14.6); `tie_band_px` overrides it. Allowed line deviations (14.5.1) are
+accepted by default (`line_deviations`); `interior_only` is off (edges are judged).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from ..scene import Scene
+from .verdict import Tolerance
+
+FAMILY_TOLERANCES = {
+    "lines": Tolerance(shading_lsb=2, shading_count=0, coverage_count=0),
+    "triangles": Tolerance(shading_lsb=2, shading_count=0, coverage_count=0),
+    "lighting": Tolerance(shading_lsb=3, shading_count=0, coverage_count=0),
+}
+
+
+def tolerance_family(scene: Scene) -> str:
+    """The family whose tolerance applies: by what the scene draws, not by its id (ids are for people)."""
+    if scene.lighting is not None:
+        return "lighting"
+    if all(d.is_line for d in scene.draws):
+        return "lines"
+    return "triangles"
+
+
+def default_tolerance(scene: Scene, **overrides) -> Tolerance:
+    """The family default for the scene, with any field overridden (e.g. shading_lsb=4)."""
+    base = FAMILY_TOLERANCES[tolerance_family(scene)]
+    unknown = sorted(set(overrides) - {f.name for f in dataclasses.fields(Tolerance)})
+    if unknown:
+        allowed = ", ".join(f.name for f in dataclasses.fields(Tolerance))
+        raise ValueError(f"unknown tolerance field {unknown[0]!r}; allowed: {allowed}")
+    return dataclasses.replace(base, **overrides) if overrides else base
+
+
+def tie_band(tolerance: Tolerance, backend_bits: int, reference_bits: int) -> float:
+    """Distance in pixels from an edge within which coverage may differ."""
+    if tolerance.tie_band_px is not None:
+        if tolerance.tie_band_px < 0:
+            raise ValueError(f"tie_band_px {tolerance.tie_band_px}: must be >= 0 pixels")
+        return float(tolerance.tie_band_px)
+    return 2.0 ** -backend_bits + 2.0 ** -reference_bits
