@@ -434,3 +434,91 @@ def test_softpipe_rasterizes_finer_than_its_reported_subpixel_bits(pool):
         off4 += int((got != cov4).sum())
         off8 += int((got != cov8).sum())
     assert off8 < off4, f"softpipe vs 4-bit reference: {off4} pixels differ, vs 8-bit: {off8}"
+
+
+# -- registry, command line, EGL fallback --------------------------------------------------------------------------
+
+def test_registry_knows_every_built_in_backend():
+    from glconform.backends.registry import available_backends
+    names = [e.name for e in known_backends()]
+    for name in ("reference", "dda", "bresenham", "edgewalk", "osmesa-llvmpipe", "osmesa-softpipe", "moderngl"):
+        assert name in names
+    assert any(n == "egl" or n.startswith("egl-") for n in names)
+    for entry in known_backends():
+        assert entry.available == (entry.factory is not None)
+        if not entry.available:
+            assert entry.reason and entry.install, f"{entry.name} must say why and how to install"
+    assert all(e.kind == "gl" for e in available_backends(kinds=("gl",)))
+    with pytest.raises(ValueError, match="allowed: reference, classic, gl, plugin"):
+        available_backends(kinds=("vulkan",))
+
+
+def test_open_backend_errors_name_the_choices():
+    from glconform.backends.base import BackendUnavailable
+    from glconform.backends.registry import open_backend
+    with pytest.raises(BackendUnavailable, match=r"unknown backend 'osmesa-swrast'; known: reference, .*osmesa-llvmpipe"):
+        open_backend("osmesa-swrast")
+    assert open_backend("reference-4bit").describe().subpixel_bits == 4
+
+
+def test_an_unimportable_module_is_an_unavailable_entry():
+    from glconform.backends.registry import _module_entry
+    entry = _module_entry("ghost", "classic", "glconform.no_such_module", "Ghost", "")
+    assert not entry.available and "glconform.no_such_module is not importable" in entry.reason
+    assert entry.install == "pip install -e ."
+
+
+def test_cli_backends_lists_gl_strings_and_subpixel_bits(capsys):
+    import json
+    from glconform.cli import main
+    assert main(["backends", "--json"]) == 0
+    listed = {item["name"]: item for item in json.loads(capsys.readouterr().out)}
+    for entry in GL_ENTRIES:
+        item = listed[entry.name]
+        if entry.available:
+            assert "error" not in item, item.get("error")
+            info = item["info"]
+            assert info["vendor"] and info["renderer"] and info["version"] and info["subpixel_bits"] >= 4
+        else:
+            assert item["reason"] and item["install"]
+    assert main(["backends"]) == 0
+    text = capsys.readouterr().out
+    assert "osmesa-softpipe" in text and "GL_SUBPIXEL_BITS" in text
+
+
+@pytest.mark.parametrize("name", [p.values[0] for p in GL_PARAMS],
+                         ids=[p.values[0] for p in GL_PARAMS])
+def test_cli_render_writes_the_image(tmp_path, name, pool):
+    entry = next(e for e in GL_ENTRIES if e.name == name)
+    if not entry.available:
+        pytest.skip(f"{name}: {entry.reason} (install: {entry.install})")
+    from glconform.cli import main
+    from glconform.imagefile import read_image
+    from glconform.scene import save_scene
+    scene = scene_of([Draw("triangles", vertices(TRI), colors=TRI_COLORS)])
+    save_scene(scene, tmp_path / "scene.json")
+    assert main(["render", str(tmp_path / "scene.json"), "--backend", name, "--out", str(tmp_path / "out.png")]) == 0
+    written, _ = read_image(tmp_path / "out.png")
+    assert np.array_equal(written, pool.get(name).render(scene))  # same rows, same order as render()
+
+
+def test_egl_surfaceless_platform_renders():
+    """The fallback used where EGL has no device enumeration: Mesa's surfaceless platform."""
+    from glconform.backends.egl import EGLDevice, egl_backend, egl_library
+    if egl_library() is None:
+        pytest.skip("libEGL is not installed (install: apt-get install libegl1 libegl-mesa0)")
+    backend = egl_backend(EGLDevice("llvmpipe", "surfaceless", 0, "", "", ""))
+    try:
+        assert backend.describe().renderer.startswith("llvmpipe")
+        scene = scene_of([Draw("triangles", vertices(TRI), colors=TRI_COLORS)])
+        assert_triangle_agrees(backend.render(scene), reference_for(backend, scene), TRI)
+    finally:
+        backend.close()
+
+
+def test_egl_device_names():
+    from glconform.backends.egl import device_slug
+    assert device_slug("Mesa/X.org", "llvmpipe (LLVM 15.0.6, 256 bits)") == "llvmpipe"
+    assert device_slug("NVIDIA Corporation", "NVIDIA H100 80GB HBM3/PCIe/SSE2") == "nvidia"
+    assert device_slug("AMD", "AMD Radeon RX 6800 (navi21, LLVM 15.0.7, DRM 3.49)") == "amd"
+    assert device_slug("Intel", "Mesa Intel(R) UHD Graphics 620 (KBL GT2)") == "intel"

@@ -162,9 +162,10 @@ def _entries_for(name: str) -> list[BackendEntry]:
     return _plugin_entries()
 
 
-def open_backend(name: str) -> Backend:
+def open_backend(name: str, timeout: float | None = None) -> Backend:
     """Open a backend by name: a built-in name, an entry point name, `exec:PATH [ARGS]` or `package.module:factory`.
 
+    timeout: seconds one scene may take in a GL worker or an exec backend (default: their own, 120 s for GL).
     Raises BackendUnavailable (reason + install command) when it cannot run here or the name is unknown.
     """
     name = name.strip()
@@ -174,7 +175,7 @@ def open_backend(name: str) -> Backend:
         except ImportError:
             raise BackendUnavailable(f"backend spec {name!r} needs glconform.backends.plugins, which is not "
                                      "installed", "pip install -e .") from None
-        return plugins.load_backend(name)
+        return plugins.load_backend(name, timeout=timeout)
     match = _REFERENCE_BITS.match(name)
     if match:
         entry = _module_entry(name, "reference", "glconform.reference", "ReferenceBackend", "",
@@ -187,6 +188,8 @@ def open_backend(name: str) -> Backend:
                                  "package.module:factory")
     if not entry.available:
         raise BackendUnavailable(f"backend {name!r} is unavailable: {entry.reason}", entry.install)
+    if timeout is not None and entry.kind == "gl":
+        return entry.factory(scene_timeout=timeout)  # the GL factories run their renderer in a timed worker
     return entry.factory()
 
 
