@@ -1,0 +1,93 @@
+"""Golden references: every committed golden is still reproduced bit for bit; bad goldens give clear errors."""
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from glconform.golden import GOLDEN_BITS, GoldenError, GoldenStore, default_references_dir, golden_path
+from glconform.imagefile import read_image
+from glconform.reference import render
+from glconform.run import suite_scenes
+
+REFERENCES = default_references_dir()
+
+
+def test_every_suite_scene_has_fresh_goldens_reproduced_bit_for_bit():
+    store = GoldenStore(REFERENCES)
+    scenes = suite_scenes()
+    assert len(scenes) >= 600
+    mismatched = []
+    for bits in GOLDEN_BITS:
+        for scene in scenes:
+            golden = store.load(scene, bits)  # raises on missing, stale or unreadable
+            if not np.array_equal(golden, render(scene, bits)):
+                mismatched.append(f"{scene.id} @ {bits} bits")
+    assert not mismatched, f"{len(mismatched)} goldens differ, e.g. {mismatched[:5]}"
+
+
+def test_manifest_lists_every_golden_with_its_hash():
+    manifest = json.loads((REFERENCES / "manifest.json").read_text())
+    scenes = suite_scenes()
+    from glconform.scene import scene_hash
+    for bits in GOLDEN_BITS:
+        entries = manifest["references"][str(bits)]
+        for scene in scenes[::37]:
+            assert entries[scene.id]["scene_hash"] == scene_hash(scene)
+
+
+@pytest.fixture
+def one_scene_store(tmp_path):
+    scene = suite_scenes(["examples"])[0]
+    store = GoldenStore(tmp_path / "refs")
+    store.update([scene], "missing", bits_list=(8,))
+    return store, scene
+
+
+def test_metadata_names_hash_bits_generator_and_tie_rule(one_scene_store):
+    store, scene = one_scene_store
+    _, meta = read_image(golden_path(store.root, scene.id, 8))
+    from glconform.scene import scene_hash
+    assert meta["glconform:scene_hash"] == scene_hash(scene)
+    assert meta["glconform:subpixel_bits"] == "8"
+    assert meta["glconform:tie_rule"] == "top-left"
+    assert meta["glconform:generator"].startswith("glconform ")
+
+
+def test_missing_golden_names_the_file_and_the_fix(one_scene_store):
+    store, scene = one_scene_store
+    with pytest.raises(GoldenError) as e:
+        store.load(scene, 4)
+    assert str(golden_path(store.root, scene.id, 4)) in str(e.value)
+    assert "references update --missing" in str(e.value)
+
+
+def test_stale_golden_is_reported_with_both_hashes(one_scene_store):
+    store, scene = one_scene_store
+    changed = scene.replace(clear_color=(0.5, 0.5, 0.5, 1.0))
+    with pytest.raises(GoldenError, match="stale golden reference.*references update --changed") as e:
+        store.load(changed, 8)
+    assert str(golden_path(store.root, scene.id, 8)) in str(e.value)
+
+
+def test_corrupt_golden_is_reported(one_scene_store):
+    store, scene = one_scene_store
+    path = golden_path(store.root, scene.id, 8)
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 3])
+    with pytest.raises(GoldenError) as e:
+        store.load(scene, 8)
+    assert str(path) in str(e.value)
+    assert store.status(scene, 8) == "changed"
+    # update --changed repairs it; --missing would have kept it
+    assert store.update([scene], "missing", bits_list=(8,)) == {"written": 0, "kept": 1}
+    assert store.update([scene], "changed", bits_list=(8,)) == {"written": 1, "kept": 0}
+    assert np.array_equal(store.load(scene, 8), render(scene, 8))
+
+
+def test_update_all_rewrites_everything(one_scene_store, tmp_path):
+    store, scene = one_scene_store
+    assert store.update([scene], "all", bits_list=(8,))["written"] == 1
+    with pytest.raises(ValueError, match="allowed values: missing, changed, all"):
+        store.update([scene], "some")

@@ -1,0 +1,118 @@
+"""The run API: verdicts per scene and backend, errors that never stop a run, expectations, results files."""
+
+import json
+
+import numpy as np
+import pytest
+
+from glconform.backends.base import BackendError, BackendInfo
+from glconform.expectations import (EXPECTED_FAILURE, NEW_FAILURE, UNEXPECTED_PASS, ExpectationError,
+                                    load_expectations, write_expectations)
+from glconform.golden import GoldenStore
+from glconform.reference import ReferenceBackend
+from glconform.run import OpenedBackend, RunWriter, evaluate, run_suite, suite_scenes
+
+EXAMPLES = suite_scenes(["examples"])
+LINE = next(s for s in EXAMPLES if s.id == "examples/line")
+LIT = next(s for s in EXAMPLES if s.id == "examples/lit-surface")
+
+
+class Flaky:
+    """Fails on its first scene, then renders like the reference: a backend error must not stop the run."""
+
+    name = "flaky"
+
+    def __init__(self):
+        self.calls = 0
+        self.inner = ReferenceBackend()
+
+    def describe(self):
+        return BackendInfo(name="flaky", kind="plugin", subpixel_bits=8, features=frozenset({"lines", "triangles"}))
+
+    def render(self, scene):
+        self.calls += 1
+        if self.calls == 1:
+            raise BackendError("driver lost the context")
+        return self.inner.render(scene)
+
+    def close(self):
+        pass
+
+
+class WrongSize(Flaky):
+    def render(self, scene):
+        return np.zeros((3, 3, 4), np.uint8)
+
+
+def opened(backend):
+    return OpenedBackend(backend.name, backend, backend.describe())
+
+
+def test_backend_error_becomes_error_and_the_next_scene_renders(tmp_path):
+    backend = Flaky()
+    first = evaluate(LINE, opened(backend), None, None)
+    second = evaluate(LINE, opened(backend), None, None)
+    assert (first.verdict, second.verdict) == ("error", "pass")
+    assert "driver lost the context" in first.message and "driver lost the context" in first.error
+
+
+def test_wrong_size_is_an_error_naming_both_sizes():
+    result = evaluate(LINE, opened(WrongSize()), None, None)
+    assert result.verdict == "error"
+    assert "3x3" in result.message and "64x64" in result.message
+
+
+def test_missing_feature_is_a_skip_with_the_reason():
+    result = evaluate(LIT, opened(Flaky()), None, None)  # Flaky has no "lighting"
+    assert result.verdict == "skip"
+    assert "lacks lighting" in result.message
+
+
+def test_unavailable_backend_gives_error_results(tmp_path):
+    summary = run_suite(EXAMPLES[:2], ["no-such-backend"], tmp_path / "run")
+    assert [r.verdict for r in summary.results] == ["error", "error"]
+    assert "unknown backend 'no-such-backend'" in summary.results[0].message
+
+
+def test_missing_golden_is_an_error_verdict_naming_the_file(tmp_path):
+    result = evaluate(LINE, opened(ReferenceBackend()), GoldenStore(tmp_path / "empty"), None)
+    assert result.verdict == "error"
+    assert str(tmp_path / "empty" / "8bit" / "examples" / "line.png") in result.message
+
+
+def test_results_file_and_images(tmp_path):
+    run_dir = tmp_path / "run"
+    summary = run_suite(EXAMPLES, ["reference", "bresenham"], run_dir)
+    data = json.loads((run_dir / "results.json").read_text())
+    assert {b["name"] for b in data["backends"]} == {"reference", "bresenham"}
+    assert len(data["results"]) == 2 * len(EXAMPLES) == len(summary.results)
+    assert set(data["scenes"]) == {s.id for s in EXAMPLES}
+    bres = next(r for r in data["results"] if r["backend"] == "bresenham" and r["scene_id"] == "examples/line")
+    # Bresenham draws both endpoints: 41 fragments where diamond-exit gives 40 -> a named line finding
+    assert bres["verdict"] in ("pass (allowed deviation)", "fail")
+    assert any(k.startswith("diamond-exit") for k in bres["counts"])
+    for key in ("expected", "actual", "difference", "categories"):
+        assert (run_dir / bres["images"][key]).is_file()
+    ref = next(r for r in data["results"] if r["backend"] == "reference" and r["scene_id"] == "examples/line")
+    assert ref["verdict"] == "pass" and ref["tolerance"]["shading_lsb"] >= 0
+
+
+def test_expectations_classify_and_round_trip(tmp_path):
+    folder = tmp_path / "exp"
+    folder.mkdir()
+    (folder / "gl.txt").write_text("# known\nlines/octant*  # endpoint rule\ntriangles/mesh-grid/3\n")
+    exp = load_expectations(folder, "gl")
+    assert exp.classify("lines/octant3/slope0.5", "fail") == EXPECTED_FAILURE
+    assert exp.classify("lines/octant3/slope0.5", "pass") == UNEXPECTED_PASS
+    assert exp.classify("triangles/mesh-grid/3", "error") == EXPECTED_FAILURE
+    assert exp.classify("triangles/mesh-grid/4", "fail") == NEW_FAILURE
+    assert exp.classify("triangles/mesh-grid/4", "pass") == ""
+    assert exp.reason("lines/octant1/x") == "endpoint rule"
+    path = write_expectations(folder, "gl", {"lines/octant1/x": "fail: new words", "b/c": "fail: other"}, exp)
+    again = load_expectations(folder, "gl")
+    assert path == folder / "gl.txt"
+    assert again.reason("lines/octant1/x") == "endpoint rule"  # the written reason is kept
+    assert again.reason("b/c") == "fail: other"
+    (folder / "bad.txt").write_text("two words here\n")
+    with pytest.raises(ExpectationError, match=r"bad.txt:1: 'two words here'"):
+        load_expectations(folder, "bad")
