@@ -26,7 +26,8 @@ from glconform.report.model import backends_table, category_totals, conformance_
 EVIL_ID = "triangles/<img src=x onerror=alert(1)>"
 EVIL_RENDERER = "<script>alert('renderer')</script>"
 W, H = 8, 6
-VIOLATION = 2  # index of "diamond-exit: violation" in CATEGORIES
+ALLOWED = 1  # index of "diamond-exit: allowed" in CATEGORIES
+VIOLATION = 2  # index of "diamond-exit: violation"
 GAP = 3
 
 BACKENDS = [
@@ -39,8 +40,9 @@ BACKENDS = [
 
 def base_images():
     """Reference, actual and category map with two known differing pixels (bottom-up arrays, window y = row).
-    (2, 1): reference red, actual black (a missing fragment) -> difference 255, violation.
-    (6, 4): reference black, actual translucent (10, 20, 30, 128) -> difference max(10, 20, 30, 127) = 127."""
+    (2, 1): reference red, actual black (a missing fragment) -> difference 255, allowed deviation.
+    (6, 4): reference black, actual translucent (10, 20, 30, 128) -> difference max(10, 20, 30, 127) = 127,
+    violation."""
     expected = np.zeros((H, W, 4), np.uint8)
     expected[..., 3] = 255
     expected[1, 2] = (255, 0, 0, 255)
@@ -48,7 +50,7 @@ def base_images():
     actual[1, 2] = (0, 0, 0, 255)
     actual[4, 6] = (10, 20, 30, 128)
     categories = np.zeros((H, W), np.uint8)
-    categories[1, 2] = VIOLATION
+    categories[1, 2] = ALLOWED
     categories[4, 6] = VIOLATION
     return expected, actual, categories
 
@@ -87,9 +89,9 @@ def standard_results():
     return [
         (result("lines/a", "mesa", PASS, "identical"), same),
         (result("lines/b", "mesa", FAIL, "rule 3 broken", "new failure",
-                {"diamond-exit: violation": 2}, worst={"x": 2, "y": 1, "expected": [255, 0, 0, 255],
-                                                       "actual": [0, 0, 0, 255], "difference": 255,
-                                                       "category": "diamond-exit: violation"},
+                {"diamond-exit: allowed": 1, "diamond-exit: violation": 1},
+                worst={"x": 6, "y": 4, "expected": [0, 0, 0, 255], "actual": [10, 20, 30, 128], "difference": 127,
+                       "category": "diamond-exit: violation"},
                 parameters={"slope": 0.37, "octant": 3}, tolerance={"shading_lsb": 2}),
          {"expected": e, "actual": a, "categories": c}),
         (result("lines/a", "evil", PASS_ALLOWED, "endpoint moved", counts={"diamond-exit: allowed": 1}), same),
@@ -146,15 +148,16 @@ def test_backends_table_has_gl_strings_and_subpixel_bits(tmp_path):
 def test_category_totals_and_index_entries(run_dir):
     run = load_run(run_dir)
     cats = {c["name"]: (c["pixels"], c["results"]) for c in category_totals(run)}
-    assert cats["diamond-exit: violation"] == (2, 1)
-    assert cats["diamond-exit: allowed"] == (1, 1)
+    assert cats["diamond-exit: violation"] == (1, 1)
+    assert cats["diamond-exit: allowed"] == (2, 2)
     assert cats["gap"] == (1, 1)
     assert cats["shading"] == (0, 0)
     assert "match" not in cats
     index = report_index(run)
     entry = index["results"][1]
     assert entry["id"] == "lines/b" and entry["verdict"] == FAIL and entry["expectation"] == "new failure"
-    assert entry["counts"] == {"diamond-exit: violation": 2} and entry["pixels"] == 2 and entry["worst"] == 255
+    assert entry["counts"] == {"diamond-exit: allowed": 1, "diamond-exit: violation": 1}
+    assert entry["pixels"] == 2 and entry["worst"] == 127
     assert index["results"][0]["counts"] == {} and index["results"][0]["worst"] == 0
     assert len(index["results"]) == 7
 
@@ -238,10 +241,10 @@ def test_category_overlay_colours_and_counts():
     assert tuple(overlay[4, 6]) == (213, 0, 249, 255)  # violation colour
     assert tuple(overlay[0, 0]) == (24, 24, 24, 255)   # black reference, dimmed grey
     # the red reference pixel would be grey 24 + 0.3 * 0.2126 * 255 = 40, but it is painted
-    assert tuple(overlay[1, 2]) == (213, 0, 249, 255)
+    assert tuple(overlay[1, 2]) == (100, 255, 218, 255)  # allowed colour
     c2 = c.copy()
     c2[0, 0] = 200  # not a category: counted and painted as unknown, never crashes
-    assert category_counts(c2) == {"diamond-exit: violation": 2, "unknown": 1}
+    assert category_counts(c2) == {"diamond-exit: allowed": 1, "diamond-exit: violation": 1, "unknown": 1}
     assert tuple(category_overlay(c2)[0, 0, :3]) == (255, 255, 255)
 
 
@@ -264,8 +267,8 @@ def test_detail_planes_hold_exact_pixels(run_dir):
     actual = unpack_plane(p["data"], p["width"], p["height"], 4)
     assert tuple(actual[4, 6]) == (10, 20, 30, 128)  # translucent values survive exactly
     cats = unpack_plane(d["planes"]["categories"]["data"], W, H, 1)
-    assert cats[4, 6] == VIOLATION and int((cats > 0).sum()) == 2
-    assert d["heat_max"] == 255 and d["map_counts"] == {"diamond-exit: violation": 2}
+    assert cats[4, 6] == VIOLATION and cats[1, 2] == ALLOWED and int((cats > 0).sum()) == 2
+    assert d["heat_max"] == 255 and d["map_counts"] == {"diamond-exit: allowed": 1, "diamond-exit: violation": 1}
     assert set(d["images"]) == {"expected", "actual", "heat", "categories"}
     assert d["images"]["actual"] == "images/1-actual.png"
     assert d["result"]["parameters"] == {"slope": 0.37, "octant": 3}

@@ -144,13 +144,16 @@ def test_pixel_inspector_reports_known_pixels(browser, report, tmp_path):
     assert text(browser, "insp-expected") == "255, 0, 0, 255"
     assert text(browser, "insp-actual") == "0, 0, 0, 255"
     assert text(browser, "insp-diff").startswith("255 ")
+    assert text(browser, "insp-category") == "diamond-exit: allowed"
     hover_pixel(browser, "expected", 0, 0)
     assert (text(browser, "insp-xy"), text(browser, "insp-category")) == ("x 0, y 0", "match")
-    # the worst pixel first, then the next
+    # the worst failing pixel first (the violation, 127), then pixels within the rules (the allowed one, 255)
     browser.find_element(By.ID, "next-worst").click()
+    assert text(browser, "insp-xy") == "x 6, y 4"
+    browser.find_element(By.TAG_NAME, "body").send_keys("w")
     assert text(browser, "insp-xy") == "x 2, y 1"
     browser.find_element(By.TAG_NAME, "body").send_keys("w")
-    assert text(browser, "insp-xy") == "x 6, y 4"
+    assert text(browser, "insp-xy") == "x 6, y 4"  # and round again
     assert text(browser, "heat-max") == "255"
     browser.save_screenshot(str(tmp_path / "scene-panel.png"))
     assert (tmp_path / "scene-panel.png").stat().st_size > 10_000

@@ -15,7 +15,7 @@ from urllib.parse import quote
 import jinja2
 import numpy as np
 
-from ..compare.verdict import CATEGORIES, SceneResult
+from ..compare.verdict import CATEGORIES, CATEGORY_INDEX, SceneResult
 from ..imagefile import ImageFileError, read_image, write_image
 from . import changes as ch
 from .images import (CATEGORY_COLOURS, HEAT_FLOOR, HEAT_STOPS, category_counts, category_overlay,
@@ -162,6 +162,8 @@ def build_report(run_dir: Path, out_dir: Path | None = None) -> Path:
     index["category_colours"] = {name: hex_colour(CATEGORY_COLOURS[name]) for name in CATEGORIES}
     index["heat_gradient"] = heat_gradient()
     index["heat_floor"] = HEAT_FLOOR
+    # pixels in these categories do not fail a scene: "next worst pixel" visits them after the failing ones
+    index["lenient_categories"] = [CATEGORY_INDEX["match"], CATEGORY_INDEX["diamond-exit: allowed"]]
     (files / "index.js").write_text(f"glconform.registerIndex({js_json(index)});\n", encoding="utf-8")
     html = _environment().get_template("index.html").render(**page_context(run))
     page = out_dir / "index.html"

@@ -220,13 +220,20 @@
       kinds.forEach(function (k, i) { out[k] = list[i]; });
       var e = out.expected, a = out.actual;
       if (e && a && e.width === a.width && e.height === a.height) {
-        // per-pixel max channel difference, and pixel indices ordered worst first (ties: lowest index)
+        // per-pixel max channel difference, and the differing pixels in "next worst" order: first those whose
+        // category fails (not match, not an allowed deviation), then the rest; largest difference first in
+        // each group, ties by lowest index
         var count = e.width * e.height, diff = new Uint8Array(count), keys = [];
+        var cats = out.categories && out.categories.width === e.width && out.categories.height === e.height ?
+          out.categories.data : null;
+        var lenientCat = new Uint8Array(256);
+        index.lenient_categories.forEach(function (k) { lenientCat[k] = 1; });
         for (var i = 0; i < count; i++) {
           var o = 4 * i, d = 0;
           for (var c = 0; c < 4; c++) { var v = Math.abs(e.data[o + c] - a.data[o + c]); if (v > d) d = v; }
           diff[i] = d;
-          if (d > 0) keys.push((255 - d) * count + i);
+          var lenient = cats !== null && lenientCat[cats[i]] === 1;
+          if (d > 0) keys.push(((lenient ? 256 : 0) + 255 - d) * count + i);
         }
         var order = Float64Array.from(keys).sort();
         out.diff = diff;
