@@ -312,7 +312,10 @@
   }
 
   function defaultZoom(w, h) {
-    return Math.max(1, Math.min(16, Math.floor(300 / Math.max(w, h, 1))));
+    // about 300 px per view, and the four views side by side when the window is wide enough
+    var card = $('panel-card'), room = card ? (card.clientWidth - 60 - 3 * 16) / 4 : 300;  // 20 px for a scrollbar to come
+    var fit = Math.floor(Math.min(300 / Math.max(h, 1), room / Math.max(w, 1)));
+    return Math.max(1, Math.min(16, fit));
   }
 
   function renderPanel(d) {
