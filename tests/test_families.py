@@ -331,6 +331,9 @@ def test_rule4_strips_go_one_way_along_one_major_axis(by_id):
         assert (np.abs(d[:, axis]) > np.abs(d[:, 1 - axis])).all(), s.id
         signs = np.sign(d[:, axis])
         assert (signs == signs[0]).all(), s.id
+        # counted: a fragment drawn by both segments at a joint must read as two hits, not saturate
+        assert s.blend == "additive", s.id
+        assert all(2 * max(c[:3]) * 255 <= 255 for c in s.draws[0].colors), s.id
 
 
 def test_octant_lines_point_into_their_octant(by_id):

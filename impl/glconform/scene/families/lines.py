@@ -24,6 +24,7 @@ BLACK_CLEAR = (0.0, 0.0, 0.0, 1.0)
 PALETTE = (rgb(255, 255, 255), rgb(255, 96, 32), rgb(32, 255, 96), rgb(64, 128, 255), rgb(255, 224, 48),
            rgb(224, 64, 255))
 COMPANION = rgb(96, 255, 255)  # the reference line beside a zero- or sub-pixel-length one
+STRIP_UNIT = rgb(96, 96, 112)  # additive: two hits (192, 192, 224) still below 255, so duplicates are counted
 GRADIENT = (rgb(255, 48, 32), rgb(32, 224, 255))  # every channel stays >= 32 along the line
 
 # octant -> (sign x, sign y, major axis)
@@ -235,7 +236,8 @@ MIXED = ((3.5, 9.0), (9.0, 13.5), (15.5, 11.5), (22.25, 17.0), (28.0, 15.5))  # 
 
 def strip_scenes() -> list[Scene]:
     """Line strips whose segments are all x-major and all the same way (or all y-major): rule 4 forbids both
-    double hits and gaps at the shared vertices."""
+    double hits and gaps at the shared vertices. Drawn with additive blending in STRIP_UNIT, so a fragment produced
+    by both segments at a joint reads twice the unit instead of hiding under the first."""
     out = []
     for variant, v in STRIP_VARIANTS.items():
         if variant == "mixed":
@@ -250,8 +252,8 @@ def strip_scenes() -> list[Scene]:
                                 ("y-down", [(y, x) for x, y in base[::-1]], "y")):
             out.append(_line(f"lines/strip/{name}/{variant}",
                              f"{len(pts) - 1}-segment strip, every segment {axis}-major going {name[2:]} "
-                             f"(rule 4 applies at every shared vertex), vertices: {variant}",
-                             pts, mode="line_strip",
+                             f"(rule 4 applies at every shared vertex), vertices: {variant}, counted additively",
+                             pts, [STRIP_UNIT] * len(pts), mode="line_strip", blend="additive",
                              parameters=params(direction=name, vertices=variant, segments=len(pts) - 1)))
     return out
 
