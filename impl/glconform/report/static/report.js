@@ -275,7 +275,7 @@
     panel.hidden = false;
     panel.scrollTop = 0;
     document.body.classList.add('panel-open');
-    var state = cur;
+    var state = cur, t0 = performance.now();
     loadDetail(n).then(function (d) {
       if (cur !== state) return;
       renderPanel(d);
@@ -286,6 +286,7 @@
         $('worst-label').textContent = px.order.length ? px.order.length + ' differing pixels' :
           'no differing pixels';
         panel.setAttribute('data-pixels-ready', 'true');
+        G.lastOpenMs = performance.now() - t0;  // data file, panel DOM and pixel planes (for benchmarks)
       });
     }).catch(function (err) {
       if (cur !== state) return;
