@@ -109,7 +109,10 @@ def _message(verdict: str, counts: dict[str, int], rules: list[str], worst: Pixe
     if worst is not None:
         body += (f"; worst ({worst.x}, {worst.y}) expected {_tuple(worst.expected)} actual {_tuple(worst.actual)} "
                  f"diff {worst.difference}")
-        body += f" > {tolerance.shading_lsb} LSB" if worst.category == "shading" else f" ({worst.category})"
+        if worst.category == "shading":
+            body += f" > {tolerance.shading_lsb} LSB"
+        else:
+            body += " (within tolerance)" if worst.category == "match" else f" ({worst.category})"
     if not tolerance.line_deviations and counts.get("diamond-exit: allowed"):
         body += " (this tolerance does not accept the allowed line deviations)"
     for note in notes:

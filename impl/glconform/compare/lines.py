@@ -288,8 +288,11 @@ def classify_lines(scene: Scene, facts: PixelFacts, lines: Primitives, layout: A
                     _frag_xy(x_extra[~moved]), prim(i), _frag_xy(x_miss[~lost])),
                     np.r_[extra[~moved], missing[~lost]]))
 
-    findings.extend(_joints(lines, x_major, delta, touched, s, W, facts.additive, frags_of, expected_of,
-                            mark, line_diff))
+    joint_findings, joints_checked = _joints(lines, x_major, delta, touched, s, W, facts.additive, frags_of,
+                                             expected_of, mark)
+    findings.extend(joint_findings)
+    if joints_checked and not facts.additive:
+        notes.append("rule 4 duplicates need additive blending to be visible; omissions were checked")
     for f, pids in allowed_findings:
         if not violation[pids].any():
             findings.append(f)
@@ -297,17 +300,16 @@ def classify_lines(scene: Scene, facts: PixelFacts, lines: Primitives, layout: A
     pix_owned = np.flatnonzero(line_diff & owned)
     viol = pix_owned[violation[pix_owned]]
     allow = pix_owned[~violation[pix_owned]]
-    if not facts.additive and n_seg > 1:
-        notes.append("rule 4 duplicates need additive blending to be visible; not checked")
     return LineResult(allow, viol, coverage, handled, findings, notes)
 
 
-def _joints(lines, x_major, delta, touched, s, W, additive, frags_of, expected_of, mark, line_diff
-            ) -> list[Finding]:
-    """Rule 4 at every endpoint shared head to tail (end of i == start of j) by segments that run the same way."""
+def _joints(lines, x_major, delta, touched, s, W, additive, frags_of, expected_of, mark
+            ) -> tuple[list[Finding], int]:
+    """Rule 4 at every endpoint shared head to tail (end of i == start of j) by segments that run the same way,
+    where either segment has differing pixels. Returns the findings and how many joints were checked."""
     n = len(lines.order)
     if n < 2 or len(touched) == 0:
-        return []
+        return [], 0
     v0, v1 = lines.vertices[:, 0], lines.vertices[:, 1]
     pts, inv = np.unique(np.concatenate([v1, v0]), axis=0, return_inverse=True)
     inv = inv.reshape(-1)
@@ -378,4 +380,4 @@ def _joints(lines, x_major, delta, touched, s, W, additive, frags_of, expected_o
             mark(epid[ref_sel])
             mark(np.concatenate([pid_i, pid_j])[np.isin(
                 np.concatenate([xy_i, xy_j])[:, mj], np.concatenate([gap_cols, gap_cols + 1]))])
-    return findings
+    return findings, int(sel.sum())

@@ -5,9 +5,11 @@ conforming implementation may legitimately differ in:
 
 | family    | shading_lsb | shading_count | coverage_count | tie band          | why                                          |
 |-----------|-------------|---------------|----------------|-------------------|----------------------------------------------|
-| lines     | 2           | 0             | 0              | from subpixel bits| colour is interpolated by the fragment's t    |
-|           |             |               |                |                   | (14.5.1): implementations evaluate t at other |
-|           |             |               |                |                   | points or in fixed point, 1-2 LSB             |
+| lines     | 3           | 0             | 0              | from subpixel bits| 14.5.1 interpolates by t, the projection of   |
+|           |             |               |                |                   | the fragment centre onto the segment; Mesa    |
+|           |             |               |                |                   | (and most rasterizers) step t along the major |
+|           |             |               |                |                   | axis, off by up to slope/2 pixel of the colour|
+|           |             |               |                |                   | gradient: 3 LSB on examples/line-strip        |
 | triangles | 2           | 0             | 0              | from subpixel bits| barycentrics in float or fixed point, round  |
 |           |             |               |                |                   | vs truncate in the unorm conversion: 1-2 LSB  |
 | lighting  | 3           | 0             | 0              | from subpixel bits| the lighting equation in float32 (GL) vs      |
@@ -27,7 +29,7 @@ from ..scene import Scene
 from .verdict import Tolerance
 
 FAMILY_TOLERANCES = {
-    "lines": Tolerance(shading_lsb=2, shading_count=0, coverage_count=0),
+    "lines": Tolerance(shading_lsb=3, shading_count=0, coverage_count=0),
     "triangles": Tolerance(shading_lsb=2, shading_count=0, coverage_count=0),
     "lighting": Tolerance(shading_lsb=3, shading_count=0, coverage_count=0),
 }

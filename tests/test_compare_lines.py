@@ -1,0 +1,310 @@
+"""The comparator's line rules (GL 4.6 section 14.5.1, allowed deviations 1-4) on small hand-worked cases.
+
+Window coordinates equal object coordinates (pixel_ortho); widths and heights are powers of two so that the
+viewport transform is exact. Pixel (x, y) has its centre at (x + 1/2, y + 1/2). Lines are drawn in grey 0.4, so one
+fragment adds round(0.4 * 255) = 102 and, with additive blending, two fragments read 204.
+
+The segment used throughout, a = (1.5, 1.5) -> b = (8.5, 3.5) (x-major, slope 2/7), by diamond-exit: column centres
+x = c + 1/2 in [1.5, 8.5) give c = 1..7, with y(c) = 1.5 + (2/7)(c - 1) = 1.5, 1.79, 2.07, 2.36, 2.64, 2.93, 3.21:
+    E = (1,1) (2,1) (3,2) (4,2) (5,2) (6,2) (7,3)
+a is the centre of (1,1) (inside its diamond: produced, already column 1); b is the centre of (8,3), excluded
+(half-open). No centre value is a tie, so the perturbation plays no part.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from glconform.backends.base import BackendInfo
+from glconform.classic import BresenhamBackend, DDABackend
+from glconform.compare import CATEGORY_INDEX, Tolerance, compare
+from glconform.compare.verdict import FAIL, PASS, PASS_ALLOWED
+from glconform.reference import render
+from glconform.scene import Draw, Scene
+from glconform.scene.matrices import pixel_ortho
+
+GREY = (0.4, 0.4, 0.4, 1.0)
+UNIT = 102
+ALLOWED = CATEGORY_INDEX["diamond-exit: allowed"]
+VIOLATION = CATEGORY_INDEX["diamond-exit: violation"]
+E_SEGMENT = [(1, 1), (2, 1), (3, 2), (4, 2), (5, 2), (6, 2), (7, 3)]
+
+
+def p(x, y):
+    return (float(x), float(y), 0.0, 1.0)
+
+
+def line_scene(mode, points, width=32, height=8, blend="none", line_width=1.0) -> Scene:
+    return Scene(id="lines/test", width=width, height=height, projection=pixel_ortho(width, height),
+                 draws=(Draw(mode=mode, positions=tuple(p(*q) for q in points), colors=(GREY,) * len(points)),),
+                 blend=blend, line_width=line_width)
+
+
+SINGLE = line_scene("lines", [(1.5, 1.5), (8.5, 3.5)])
+STRIP = [(1.5, 1.5), (8.5, 3.5), (15.5, 5.5)]
+
+
+def covered(image):
+    ys, xs = np.nonzero(image[..., 0])
+    return sorted(zip(xs.tolist(), ys.tolist()))
+
+
+class Modified:
+    """A synthetic backend standing for a buggy implementation: the reference's image, then a change."""
+
+    def __init__(self, name, change):
+        self.name = name
+        self.change = change
+
+    def describe(self) -> BackendInfo:
+        return BackendInfo(name=self.name, kind="plugin", subpixel_bits=8)
+
+    def render(self, scene):
+        image = render(scene, 8).copy()
+        self.change(image)
+        return image
+
+    def close(self):
+        pass
+
+
+def run(scene, backend, tolerance=None):
+    return compare(scene, render(scene, 8), backend.render(scene), tolerance, 8)
+
+
+def by_rule(result, rule, category):
+    return [f for f in result.verdict.findings if f.rule == rule and f.category == category]
+
+
+def test_reference_geometry_is_the_hand_worked_one():
+    assert covered(render(SINGLE)) == sorted(E_SEGMENT)
+
+
+def test_reference_against_itself_passes():
+    for scene in (SINGLE, line_scene("line_strip", STRIP, blend="additive")):
+        image = render(scene)
+        result = compare(scene, image, image.copy())
+        assert result.verdict.verdict == PASS
+        assert result.verdict.message == "pass: identical"
+        assert not result.category_map.any()
+        assert result.verdict.worst is None
+
+
+def test_bresenham_extra_endpoint_is_rule_2_allowed():
+    # Bresenham from round(a - 1/2) = (1,1) to round(b - 1/2) = (8,3): dx = 7, dy = 2, d0 = 2dy - dx = -3, and NE
+    # steps where d > 0: y = 1,1,2,2,2,2,3,3 for x = 1..8. It is E plus the endpoint (8,3): 8 fragments against 7,
+    # which rule 2 allows; nothing else differs.
+    result = run(SINGLE, BresenhamBackend())
+    v = result.verdict
+    assert v.verdict == PASS_ALLOWED
+    assert v.counts == {"diamond-exit: allowed": 1}
+    assert result.category_map[3, 8] == ALLOWED
+    [f] = by_rule(result, "rule 2", "diamond-exit: allowed")
+    assert f.pixels == ((8, 3),)
+    assert f.primitives == ((0, 0),)
+    assert not [f for f in v.findings if f.category == "diamond-exit: violation"]
+    assert "diamond-exit: allowed 1 px" in v.message and "worst (8, 3)" in v.message
+
+
+def test_allowed_deviations_fail_when_the_tolerance_refuses_them():
+    result = run(SINGLE, BresenhamBackend(), Tolerance(line_deviations=False))
+    assert result.verdict.verdict == FAIL
+    assert "does not accept" in result.verdict.message
+
+
+def test_bresenham_strip_draws_the_joint_twice_rule_4():
+    # Segment 2, b = (8.5, 3.5) -> c = (15.5, 5.5), is segment 1 moved by (7, 2): its diamond-exit fragments are
+    # (8,3) (9,3) (10,4) (11,4) (12,4) (13,4) (14,5); the reference draws the joint (8,3) once (segment 1 is
+    # half-open). Bresenham draws both ends of both segments: (8,3) twice -> 204 with additive blending, a rule 4
+    # duplicate (both segments x-major left to right); and (15,5), segment 2's extra endpoint, rule 2 allowed.
+    scene = line_scene("line_strip", STRIP, blend="additive")
+    image = BresenhamBackend().render(scene)
+    assert image[3, 8, 0] == 2 * UNIT
+    result = compare(scene, render(scene), image)
+    v = result.verdict
+    assert v.verdict == FAIL
+    assert v.counts == {"diamond-exit: violation": 1, "diamond-exit: allowed": 1}
+    assert result.category_map[3, 8] == VIOLATION
+    assert result.category_map[5, 15] == ALLOWED
+    [dup] = by_rule(result, "rule 4", "diamond-exit: violation")
+    assert dup.pixels == ((8, 3),)
+    assert set(dup.primitives) == {(0, 0), (0, 1)}
+    assert "duplicate" in dup.message
+    [extra] = by_rule(result, "rule 2", "diamond-exit: allowed")
+    assert extra.pixels == ((15, 5),) and extra.primitives == ((0, 1),)
+    assert "(rule 4)" in v.message
+
+
+def test_duplicates_are_invisible_without_additive_blending():
+    # the same strip without blending: (8,3) reads 102 either way, so only the extra far endpoint differs
+    scene = line_scene("line_strip", STRIP)
+    result = run(scene, BresenhamBackend())
+    assert result.verdict.verdict == PASS_ALLOWED
+    assert result.verdict.counts == {"diamond-exit: allowed": 1}
+    assert "additive" in result.verdict.message
+
+
+def test_dda_rounding_differences_are_rules_1_and_2():
+    # a = (1.5, 1.9) -> b = (9.5, 3.9), slope 1/4. Diamond-exit: columns 1..8 with y(c) = 1.9 + (c - 1)/4 =
+    # 1.9, 2.15, 2.4, 2.65, 2.9, 3.15, 3.4, 3.65 -> (1,1) (2,2) (3,2) (4,2) (5,2) (6,3) (7,3) (8,3); a lies in the
+    # diamond of (1,1) (|0| + |0.4| < 1/2), b in that of (9,3), excluded.
+    # The slides' DDA works on a - 1/2 = (1, 1.4): it starts at y = round(1.4) = 1 and adds 1/4 per column, x = 1..9:
+    # y = 1, 1.25, 1.5, 1.75, 2, 2.25, 2.5, 2.75, 3 -> rounded 1,1,2,2,2,2,3,3,3. It is half a pixel low from the
+    # start: (2,1) instead of (2,2) and (6,2) instead of (6,3) (rule 1: one unit), plus the endpoint (9,3) (rule 2).
+    scene = line_scene("lines", [(1.5, 1.9), (9.5, 3.9)])
+    assert covered(render(scene)) == [(1, 1), (2, 2), (3, 2), (4, 2), (5, 2), (6, 3), (7, 3), (8, 3)]
+    result = run(scene, DDABackend())
+    v = result.verdict
+    assert v.verdict == PASS_ALLOWED
+    assert v.counts == {"diamond-exit: allowed": 5}
+    [moved] = by_rule(result, "rule 1", "diamond-exit: allowed")
+    assert moved.pixels == ((2, 1), (6, 2))
+    assert moved.reference_pixels == ((2, 2), (6, 3))
+    [extra] = by_rule(result, "rule 2", "diamond-exit: allowed")
+    assert extra.pixels == ((9, 3),)
+    for x, y in ((2, 1), (6, 2), (2, 2), (6, 3), (9, 3)):
+        assert result.category_map[y, x] == ALLOWED
+
+
+def test_shift_by_two_pixels_is_rule_1():
+    # every fragment moved up two rows: (x, y) -> (x, y + 2), two units from the fragment of its own column
+    def shift(image):
+        image[2:] = image[:-2].copy()
+        image[:2] = (0, 0, 0, 255)
+
+    result = run(SINGLE, Modified("shift-2", shift))
+    v = result.verdict
+    assert v.verdict == FAIL
+    [f] = by_rule(result, "rule 1", "diamond-exit: violation")
+    shifted = tuple(sorted((x, y + 2) for x, y in E_SEGMENT))
+    assert tuple(sorted(f.pixels)) == shifted
+    assert tuple(sorted(f.reference_pixels)) == tuple(sorted(E_SEGMENT))
+    assert not by_rule(result, "rule 2", "diamond-exit: violation")
+    assert not by_rule(result, "rule 3", "diamond-exit: violation")
+    # the 7 moved fragments and the 7 they left are all violations (the two sets do not overlap)
+    assert v.counts == {"diamond-exit: violation": 14}
+    assert "(rule 1)" in v.message
+
+
+def test_second_fragment_in_a_column_is_rule_3():
+    # (4,3) added above E's (4,2): one unit from it (rule 1 holds), 8 fragments against 7 (rule 2 holds), but column 4
+    # of an x-major line now holds two fragments
+    def extra(image):
+        image[3, 4] = (UNIT, UNIT, UNIT, 255)
+
+    result = run(SINGLE, Modified("double-column", extra))
+    v = result.verdict
+    assert v.verdict == FAIL
+    [f] = by_rule(result, "rule 3", "diamond-exit: violation")
+    assert sorted(f.pixels) == [(4, 2), (4, 3)]
+    assert "column 4" in f.message
+    assert v.counts == {"diamond-exit: violation": 1}
+    assert result.category_map[3, 4] == VIOLATION
+    assert {f.rule for f in v.findings if f.category == "diamond-exit: violation"} == {"rule 3"}
+
+
+def test_second_fragment_in_a_row_of_a_y_major_line_is_rule_3():
+    # the same segment with x and y exchanged, (1.5, 1.5) -> (3.5, 8.5): y-major, fragments (y, x) of E; no centre is
+    # a tie, so exchanging the axes exchanges the fragments. (3,4) added beside (2,4): two fragments in row 4.
+    scene = line_scene("lines", [(1.5, 1.5), (3.5, 8.5)], width=8, height=16)
+    assert covered(render(scene)) == sorted((y, x) for x, y in E_SEGMENT)
+
+    def extra(image):
+        image[4, 3] = (UNIT, UNIT, UNIT, 255)
+
+    result = run(scene, Modified("double-row", extra))
+    [f] = by_rule(result, "rule 3", "diamond-exit: violation")
+    assert sorted(f.pixels) == [(2, 4), (3, 4)]
+    assert "row 4" in f.message
+
+
+def test_omitted_joint_pixel_is_rule_4():
+    # the strip's joint fragment (8,3) (segment 2's first) removed: each segment alone would still satisfy rules
+    # 1-3 (segment 2 has 6 fragments for 7: rule 2), but columns 7 and 9 are no longer connected: rule 4
+    def omit(image):
+        image[3, 8] = (0, 0, 0, 255)
+
+    scene = line_scene("line_strip", STRIP)
+    result = run(scene, Modified("omit-joint", omit))
+    v = result.verdict
+    assert v.verdict == FAIL
+    [f] = by_rule(result, "rule 4", "diamond-exit: violation")
+    assert "continuity" in f.message and "column 8" in f.message
+    assert (8, 3) in f.reference_pixels
+    assert set(f.primitives) == {(0, 0), (0, 1)}
+    assert v.counts == {"diamond-exit: violation": 1}
+    assert result.category_map[3, 8] == VIOLATION
+    # the rule 2 allowance of segment 2 is not reported as allowed: the pixel is a violation
+    assert not by_rule(result, "rule 2", "diamond-exit: allowed")
+
+
+def test_opposite_directions_are_not_rule_4_joints():
+    # a V: (1.5,1.5) -> (8.5,3.5) -> (15.5,1.5) turns from up-right to down-right; both x-major left to right, so the
+    # joint is checked; a strip that comes back, (1.5,1.5) -> (8.5,3.5) -> (1.5,5.5), runs right then left and is
+    # not: the omitted joint there is only segment 2's missing first fragment (rule 2 allows one)
+    def omit(image):
+        image[3, 8] = (0, 0, 0, 255)
+
+    back = line_scene("line_strip", [(1.5, 1.5), (8.5, 3.5), (1.5, 5.5)])
+    result = run(back, Modified("omit-joint", omit))
+    assert result.verdict.verdict == PASS_ALLOWED
+    assert by_rule(result, "rule 2", "diamond-exit: allowed")
+
+
+def test_wide_line_checks_column_groups():
+    # width 3: each diamond-exit fragment of the segment moved down by (w - 1)/2 = 1 becomes a column of 3 starting
+    # there (14.5.2.1). For (1.5, 3.5) -> (8.5, 5.5) (E moved up by 2) the groups are rows y-1..y+1 of
+    # (1,3) (2,3) (3,4) (4,4) (5,4) (6,4) (7,5). A fourth fragment in column 4, (4,6), breaks "at most 3 per column".
+    scene = line_scene("lines", [(1.5, 3.5), (8.5, 5.5)], height=16, line_width=3.0)
+    want = sorted((x, y + d) for x, y in [(1, 3), (2, 3), (3, 4), (4, 4), (5, 4), (6, 4), (7, 5)] for d in (-1, 0, 1))
+    assert covered(render(scene)) == want
+    image = render(scene)
+    assert compare(scene, image, image.copy()).verdict.verdict == PASS
+
+    def extra(image):
+        image[6, 4] = (UNIT, UNIT, UNIT, 255)
+
+    result = run(scene, Modified("wide-extra", extra))
+    [f] = by_rule(result, "rule 3", "diamond-exit: violation")
+    assert sorted(f.pixels) == [(4, 3), (4, 4), (4, 5), (4, 6)]
+
+
+def test_far_pixel_is_coverage_not_a_line_rule():
+    # a pixel 4+ px from the only segment belongs to no line
+    def stray(image):
+        image[7, 20] = (UNIT, UNIT, UNIT, 255)
+
+    result = run(SINGLE, Modified("stray", stray))
+    assert result.verdict.verdict == FAIL
+    assert result.verdict.counts == {"coverage": 1}
+    assert result.category_map[7, 20] == CATEGORY_INDEX["coverage"]
+    passed = run(SINGLE, Modified("stray", stray), Tolerance(shading_lsb=3, coverage_count=1))
+    assert passed.verdict.verdict == PASS
+
+
+def test_cli_compare_prints_the_verdict_and_writes_the_map(tmp_path, capsys):
+    from glconform.cli import main
+    from glconform.imagefile import read_image
+    from glconform.report.images import CATEGORY_COLOURS
+    from glconform.scene import save_scene
+    path = tmp_path / "line.json"
+    save_scene(SINGLE, path)
+    out = tmp_path / "map.png"
+    assert main(["compare", str(path), "--backend", "bresenham", "--out-map", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "pass (allowed deviation): diamond-exit: allowed 1 px" in text
+    assert "rule 2" in text
+    image, _ = read_image(out)
+    assert tuple(image[3, 8, :3]) == CATEGORY_COLOURS["diamond-exit: allowed"]
+    assert tuple(image[0, 0, :3]) == CATEGORY_COLOURS["match"]
+    assert main(["compare", str(path), "--backend", "bresenham", "--no-line-deviations"]) == 1
+
+
+@pytest.mark.parametrize("bits", [4, 8])
+def test_classic_backends_at_reference_bits(bits):
+    # the classic backends have no grid; the comparator may take any reference bits for the same verdict here
+    # (the snapped endpoints (1.5, 1.5) and (8.5, 3.5) are on every grid)
+    result = compare(SINGLE, render(SINGLE, bits), BresenhamBackend().render(SINGLE), None, bits)
+    assert result.verdict.verdict == PASS_ALLOWED
+    assert result.verdict.tolerance.tie_band_px == pytest.approx(2 * 2.0 ** -bits)
