@@ -28,6 +28,50 @@ def _cmd_render(args) -> int:
     return 0
 
 
+def _cmd_compare(args) -> int:
+    import dataclasses
+    import numpy as np
+    from .backends.base import check_image
+    from .backends.registry import open_backend
+    from .compare import CATEGORIES, compare, default_tolerance
+    from .imagefile import write_image
+    from .reference import render
+    from .report.images import CATEGORY_COLOURS
+    from .scene import load_scene
+    scene = load_scene(args.scene)
+    overrides = _tolerance_overrides(args)
+    if args.no_line_deviations:
+        overrides["line_deviations"] = False
+    if args.interior_only:
+        overrides["interior_only"] = True
+    tolerance = default_tolerance(scene, **overrides)
+    backend = open_backend(args.backend)
+    try:
+        info = backend.describe()
+        bits = info.subpixel_bits if info.subpixel_bits >= 4 else 8  # classic backends report 0: no grid
+        actual = check_image(backend.render(scene), scene, backend.name)
+    finally:
+        backend.close()
+    result = compare(scene, render(scene, bits), actual, tolerance, bits)
+    v = result.verdict
+    if args.out_map:
+        palette = np.array([CATEGORY_COLOURS[name] for name in CATEGORIES], np.uint8)
+        write_image(args.out_map, palette[result.category_map])
+    if args.json:
+        print(json.dumps({"scene": scene.id, "backend": info.name, "subpixel_bits": bits, **v.to_dict()},
+                         indent=2, default=list))
+        return 0 if v.verdict != "fail" else 1
+    print(f"{scene.id} ({scene.width}x{scene.height}) on {info.name}: reference at {bits} subpixel bits")
+    print(v.message)
+    for f in v.findings:
+        print(f"  [{f.category}] {f.message}")
+    print("stats: " + ", ".join(f"{k} {val:.4g}" for k, val in v.stats.items()))
+    print("tolerance: " + ", ".join(f"{k}={val}" for k, val in dataclasses.asdict(v.tolerance).items()))
+    if args.out_map:
+        print(f"category map: {args.out_map}")
+    return 0 if v.verdict != "fail" else 1
+
+
 def _cmd_backends(args) -> int:
     from .backends.registry import format_listing, list_backends
     listings = list_backends(describe=not args.no_probe)
@@ -113,6 +157,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--backend", default="reference")
     p.add_argument("--out", required=True)
     p.set_defaults(func=_cmd_render)
+
+    p = sub.add_parser("compare", help="render one scene with the reference and a backend, print the verdict "
+                                       "and write the category map")
+    p.add_argument("scene")
+    p.add_argument("--backend", required=True, metavar="NAME")
+    p.add_argument("--out-map", metavar="MAP.png", help="write the per-pixel categories as a colour PNG")
+    p.add_argument("--json", action="store_true", help="print the verdict as JSON")
+    _add_tolerance_options(p)
+    p.add_argument("--no-line-deviations", action="store_true",
+                   help="do not accept the allowed line deviations of GL 4.6 section 14.5.1")
+    p.add_argument("--interior-only", action="store_true", help="judge shading only away from edges")
+    p.set_defaults(func=_cmd_compare)
 
     p = sub.add_parser("backends", help="list every known backend: GL strings and subpixel bits of the available "
                                         "ones, reason and install command of the others")
