@@ -379,6 +379,18 @@ def test_comparison_classifies_every_change(tmp_path):
     assert d.a_index == 3 and d.b_index == 4
 
 
+def test_comparison_notes_a_changed_scene(tmp_path):
+    e, a, _ = base_images()
+    old = result("lines/a", "mesa", PASS)
+    new = result("lines/a", "mesa", FAIL)
+    new.scene_hash = "another-hash"
+    runs = [load_run(write_run(tmp_path / "a", [(old, {"expected": e, "actual": e})])),
+            load_run(write_run(tmp_path / "b", [(new, {"expected": e, "actual": a})]))]
+    (change,), _ = compare_runs(*runs)
+    assert change.kind == "new failure" and change.scene_changed
+    assert (change.image.pixels, change.image.max_step) == (2, 255)
+
+
 def test_comparison_trusts_equal_pixel_digests(tmp_path):
     e, _, _ = base_images()
     runs = []
@@ -398,6 +410,7 @@ def test_comparison_page(tmp_path):
     assert 'data-kind="unchanged" data-count="1"' in html
     assert 'href="b/index.html#r=4"' in html and 'href="a/index.html#r=3"' in html
     assert "3 px, max step 40" in html
+    assert '<td class="num" data-kind="fixed">1</td>' in html  # mesa's row of the per-backend summary
     assert "pass &rarr; fail" in html
     masks = sorted((tmp_path / "cmp" / "_report").glob("*-change.png"))
     assert len(masks) >= 1

@@ -208,7 +208,8 @@ def build_comparison(run_a: Path, run_b: Path, out_dir: Path) -> Path:
     html = _environment().get_template("compare.html").render(
         a={"id": ra.run_id, "created": ra.created, "dir": str(ra.run_dir), "count": len(ra.results)},
         b={"id": rb.run_id, "created": rb.created, "dir": str(rb.run_dir), "count": len(rb.results)},
-        counts=counts, sections=sections, backends=ch.backend_changes(ra, rb), files=FILES_DIR)
+        counts=counts, sections=sections, backends=ch.backend_changes(ra, rb), kinds=ch.CHANGE_KINDS,
+        by_backend=ch.changes_by_backend(found), scene_changes=sum(c.scene_changed for c in found), files=FILES_DIR)
     page = out_dir / "index.html"
     page.write_text(html, encoding="utf-8")
     return page

@@ -142,3 +142,12 @@ def backend_changes(run_a: Run, run_b: Run) -> list[dict]:
         row["only"] = "A" if rb is None else "B" if ra is None else ""
         rows.append(row)
     return rows
+
+
+def changes_by_backend(changes: list[Change]) -> list[dict]:
+    """Per backend, how many results changed in each way (the summary of two driver versions)."""
+    table: dict[str, dict[str, int]] = {}
+    for c in changes:
+        row = table.setdefault(c.backend, {kind: 0 for kind in CHANGE_KINDS})
+        row[c.kind] += 1
+    return [{"backend": name, "counts": counts} for name, counts in table.items()]
