@@ -37,12 +37,22 @@ def browser():
     for flag in CHROME_FLAGS:
         options.add_argument(flag)
     options.add_argument(f"--user-data-dir={profile}")
+    options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
     driver = webdriver.Chrome(service=webdriver.ChromeService(str(CHROMEDRIVER)), options=options)
     try:
         yield driver
     finally:
         driver.quit()
         shutil.rmtree(profile, ignore_errors=True)
+
+
+@pytest.fixture(autouse=True)
+def no_script_errors(browser):
+    """Every test also checks that the page logged no error (a script exception, a file it could not load)."""
+    browser.get_log("browser")
+    yield
+    errors = [entry["message"] for entry in browser.get_log("browser") if entry["level"] == "SEVERE"]
+    assert errors == []
 
 
 @pytest.fixture(scope="module")
@@ -195,6 +205,9 @@ def test_keys_step_through_failures(browser, report):
     WebDriverWait(browser, 5).until(lambda d: d.execute_script("return location.hash") == "#r=4")
     WebDriverWait(browser, 5).until(lambda d: "GL_OUT_OF_MEMORY" in d.find_element(By.ID, "panel").text)
     assert "</script><b>x</b>" in browser.find_element(By.CSS_SELECTOR, "pre.error-output").text
+    assert browser.find_element(By.ID, "no-images").is_displayed()  # the error left no image
+    body.send_keys("b")  # blink and zoom keys do nothing here, and break nothing
+    body.send_keys("+")
     body.send_keys("n")
     WebDriverWait(browser, 5).until(lambda d: d.execute_script("return location.hash") == "#r=3")
     assert browser.find_element(By.CSS_SELECTOR, "#panel-title .scene-id").text == EVIL_ID

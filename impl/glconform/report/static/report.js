@@ -327,7 +327,13 @@
     var parts = [panelHeader(cur.entry), el('p', { cls: 'verdict-text', text: r.message || '(no message)' })];
     d.warnings.forEach(function (w) { parts.push(el('p', { cls: 'warning', text: w })); });
     if (r.error) parts.push(el('h3', { text: 'backend error output' }), el('pre', { cls: 'error-output', text: r.error }));
-    parts.push(toolbar(), el('div', { cls: 'work' }, views(d), inspector()), facts(d));
+    var p = d.planes;
+    if (p.expected || p.actual || p.categories) {
+      parts.push(toolbar(), el('div', { cls: 'work' }, views(d), inspector()));
+    } else {
+      parts.push(el('p', { cls: 'hint', id: 'no-images', text: 'No images were recorded for this result.' }));
+    }
+    parts.push(facts(d));
     card.replaceChildren.apply(card, parts);
     setZoom(cur.zoom);
   }
@@ -406,6 +412,7 @@
   }
 
   function kvTable(obj, id) {
+    if (!obj || !Object.keys(obj).length) return el('p', { cls: 'hint', id: id, text: '(none)' });
     var body = el('tbody');
     Object.keys(obj || {}).forEach(function (k) {
       var v = obj[k];
@@ -464,9 +471,9 @@
       img.style.width = (+img.getAttribute('data-w') * cur.zoom) + 'px';
       img.style.height = (+img.getAttribute('data-h') * cur.zoom) + 'px';
     });
-    var range = $('zoom');
+    var range = $('zoom'), label = $('zoom-label');
     if (range) range.value = String(cur.zoom);
-    $('zoom-label').textContent = cur.zoom + '\u00d7';
+    if (label) label.textContent = cur.zoom + '\u00d7';
     if (cur.mark) placeMarkers(cur.mark.x, cur.mark.y);
   }
 
