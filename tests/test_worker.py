@@ -236,13 +236,14 @@ def test_the_parent_process_never_imports_pyopengl(tmp_path):
     script = tmp_path / "parent.py"
     script.write_text(textwrap.dedent("""
         import sys
-        from glconform.backends.registry import available_backends, list_backends, open_backend
+        from glconform.backends.registry import available_backends, format_listing, list_backends, open_backend
         from glconform.scene import Draw, Scene
         if __name__ == "__main__":
-            list_backends(describe=True)
+            format_listing(list_backends(describe=False))
             names = [e.name for e in available_backends(kinds=("gl",))]
             for name in names:
                 b = open_backend(name)
+                b.describe()
                 b.render(Scene(id="t", width=4, height=4, draws=(Draw("triangles", ((-1, -1), (1, -1), (0, 1))),)))
                 b.close()
             print(len(names), "OpenGL" in sys.modules, "moderngl" in sys.modules)
