@@ -120,7 +120,7 @@ class WorkerBackend:
 
     def __del__(self):
         try:
-            self._kill()
+            self.close()
         except Exception:
             pass
 
@@ -136,7 +136,9 @@ class WorkerBackend:
             fd, self._stderr_path = tempfile.mkstemp(prefix=f"glconform-{self.name.replace('/', '_')}-",
                                                      suffix=".stderr")
             os.close(fd)
-        mark = self._stderr_size()
+        else:
+            open(self._stderr_path, "wb").close()  # a new worker starts a new log: it must not grow for ever
+        mark = 0
         parent_conn, child_conn = self._ctx.Pipe(duplex=True)
         spec = {"name": self.spec.name, "renderer": self.spec.renderer, "options": self.spec.options,
                 "env": self.spec.env}
