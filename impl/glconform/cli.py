@@ -112,6 +112,11 @@ def _cmd_run(args) -> int:
     from .report import build_report
     index = build_report(run_dir)
     print(format_summary(summary))
+    if args.update_expectations:
+        from .expectations import update_from_results
+        previous = {b.name: b.expectations for b in summary.backends if b.expectations is not None}
+        for path in update_from_results(Path(args.expectations), summary.results, previous):
+            print(f"wrote {path}")
     for opened in summary.backends:
         if opened.backend is None:
             print(f"backend {opened.name}: {opened.error}")
@@ -190,6 +195,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--references", default="references", help="golden references (default: references)")
     p.add_argument("--expectations", default="conformance/expectations",
                    help="known-failure files (default: conformance/expectations)")
+    p.add_argument("--update-expectations", action="store_true",
+                   help="write each backend's known-failure file from this run's failures")
     _add_tolerance_options(p)
     p.set_defaults(func=_cmd_run)
 

@@ -88,3 +88,14 @@ def write_expectations(directory: Path, backend: str, failures: dict[str, str], 
         lines.append(f"{scene_id}  # {' '.join(reason.split())[:200]}")
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return path
+
+
+def update_from_results(directory: Path, results, previous: dict[str, Expectations]) -> list[Path]:
+    """Write each backend's file from a run's results (fail and error verdicts), keeping reasons already given."""
+    failures: dict[str, dict[str, str]] = {}
+    for r in results:
+        entry = failures.setdefault(r.backend, {})
+        if r.verdict in (FAIL, ERROR):
+            entry[r.scene_id] = r.message
+    return [write_expectations(directory, name, found, previous.get(name) or load_expectations(directory, name))
+            for name, found in failures.items()]

@@ -147,18 +147,9 @@ def glconform_session(request):
 
 
 def _update_expectations(session: ConformanceSession) -> None:
-    from .compare.verdict import ERROR, FAIL
-    from .expectations import write_expectations
-    by_backend: dict[str, dict[str, str]] = {}
-    for r in session.results:
-        failures = by_backend.setdefault(r.backend, {})
-        if r.verdict in (FAIL, ERROR):
-            failures[r.scene_id] = r.message
-    for name, failures in by_backend.items():
-        opened = session.opened.get(name)
-        previous = opened.expectations if opened is not None else None
-        from .expectations import Expectations
-        write_expectations(session.expectations_dir, name, failures, previous or Expectations(name))
+    from .expectations import update_from_results
+    previous = {name: o.expectations for name, o in session.opened.items() if o.expectations is not None}
+    update_from_results(session.expectations_dir, session.results, previous)
 
 
 class ConformanceCase:

@@ -56,16 +56,20 @@ def bresenham_line(xs: int, ys: int, xe: int, ye: int) -> np.ndarray:
     return _unframe(steep, x, y)
 
 
-def edge_walk_triangle(v: np.ndarray) -> np.ndarray:
+def edge_walk_triangle(v: np.ndarray, width: int, height: int) -> np.ndarray:
     """Scanline fill split at the middle vertex into two trapezoids, float inverse slopes accumulated per scanline,
-    spans [round(x_left), round(x_right)] inclusive, scanlines from round(y_bottom) to round(y_top) inclusive."""
+    spans [round(x_left), round(x_right)] inclusive, scanlines from round(y_bottom) to round(y_top) inclusive.
+    Spans and scanlines are scissored to the viewport, as scanline renderers do (a sliver's huge slope can put an
+    edge far outside it)."""
     v = v[np.argsort(v[:, 1], kind="stable")]
     (xa, ya), (xb, yb), (xc, yc) = v[0], v[1], v[2]
     if yc == ya:
         return np.zeros((0, 2), np.int64)
     inv_ac = np.float32((xc - xa) / (yc - ya))
     y0, ymid, y1 = int(np.floor(ya + 0.5)), int(np.floor(yb + 0.5)), int(np.floor(yc + 0.5))
-    rows = np.arange(y0, y1 + 1, dtype=np.int64)
+    rows = np.arange(max(y0, 0), min(y1, height - 1) + 1, dtype=np.int64)
+    if len(rows) == 0:
+        return np.zeros((0, 2), np.int64)
     long_x = _walk(xa, ya, inv_ac, rows)
     lower = rows < ymid
     short_x = np.empty(len(rows), np.float32)
@@ -75,8 +79,10 @@ def edge_walk_triangle(v: np.ndarray) -> np.ndarray:
     if (~lower).any():
         inv = np.float32((xc - xb) / (yc - yb)) if yc != yb else np.float32(0)
         short_x[~lower] = _walk(xb, yb, inv, rows[~lower])
-    left = np.floor(np.minimum(long_x, short_x).astype(np.float64) + 0.5).astype(np.int64)
-    right = np.floor(np.maximum(long_x, short_x).astype(np.float64) + 0.5).astype(np.int64)
+    lo = np.clip(np.minimum(long_x, short_x).astype(np.float64), -1.0, width)
+    hi = np.clip(np.maximum(long_x, short_x).astype(np.float64), -1.0, width)
+    left = np.maximum(np.floor(lo + 0.5).astype(np.int64), 0)
+    right = np.minimum(np.floor(hi + 0.5).astype(np.int64), width - 1)
     count = np.maximum(right - left + 1, 0)
     y = np.repeat(rows, count)
     x = np.repeat(left, count) + np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)

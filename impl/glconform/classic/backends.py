@@ -50,8 +50,8 @@ class ClassicBackend:
     def line_fragments(self, start: np.ndarray, end: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
-    def triangle_fragments(self, vertices: np.ndarray) -> np.ndarray:
-        return edge_walk_triangle(vertices)
+    def triangle_fragments(self, vertices: np.ndarray, width: int, height: int) -> np.ndarray:
+        return edge_walk_triangle(vertices, width, height)
 
     def render(self, scene: Scene) -> np.ndarray:
         missing = missing_features(self.describe(), scene)
@@ -63,7 +63,7 @@ class ClassicBackend:
             pieces = []
             for i in range(len(prims.order)):  # per primitive; each scan converter is vectorized over its pixels
                 w = prims.window[i, :, :2] - 0.5
-                frags = self.line_fragments(w[0], w[1]) if scan is None else scan(w)
+                frags = self.line_fragments(w[0], w[1]) if scan is None else scan(w, scene.width, scene.height)
                 pieces.append((np.full(len(frags), i, np.int64), frags))
             if not pieces:
                 continue
