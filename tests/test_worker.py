@@ -207,11 +207,15 @@ class AbortingOSMesa(OSMesaRenderer):
     def render(self, scene):
         if scene.id == "crash/abort":
             os.abort()
+        if scene.id == "crash/gl-error":
+            # Straight into libOSMesa, past PyOpenGL's own error check: 0x1234 is no capability, so GL_INVALID_ENUM
+            # stays pending for the drawing code to find.
+            ctypes.CDLL(osmesa_library()).glEnable(ctypes.c_uint(0x1234))
         return super().render(scene)
 
 
 @pytest.mark.skipif(osmesa_library() is None, reason="libOSMesa is not installed (install: apt-get install libosmesa6)")
-def test_a_crashed_osmesa_worker_is_restarted_and_renders_again():
+def test_a_crashed_osmesa_worker_is_restarted_and_a_gl_error_is_reported():
     backend = WorkerBackend(WorkerSpec(name="osmesa-aborting", renderer=_renderer_path(AbortingOSMesa),
                                        options={"driver": "llvmpipe"},
                                        env={"PYOPENGL_PLATFORM": "osmesa", "GALLIUM_DRIVER": "llvmpipe"},
@@ -227,6 +231,10 @@ def test_a_crashed_osmesa_worker_is_restarted_and_renders_again():
             backend.render(triangle.replace(id="crash/abort"))
         assert np.array_equal(backend.render(triangle), before)
         assert backend.restarts == 1
+        with pytest.raises(BackendError, match=r"crash/gl-error: BackendError: GL_INVALID_ENUM reported at gl\w+ "):
+            backend.render(triangle.replace(id="crash/gl-error"))
+        assert np.array_equal(backend.render(triangle), before)
+        assert backend.restarts == 1  # a GL error is an error result, not a reason to restart
     finally:
         backend.close()
 

@@ -65,7 +65,8 @@ def draw_scene(scene: Scene) -> np.ndarray:
         while (code := GL.glGetError()) != GL.GL_NO_ERROR and len(errors) < 16:
             errors.append(gl_error_name(code))
     except GLError as e:
-        raise BackendError(f"{gl_error_name(e.err)} from {getattr(e.baseOperation, '__name__', e.baseOperation)} "
+        # PyOpenGL checks glGetError after each call: the error was raised by that call or was pending before it.
+        raise BackendError(f"{gl_error_name(e.err)} reported at {getattr(e.baseOperation, '__name__', e.baseOperation)} "
                            f"(scene {scene.id})") from None
     if errors:
         raise BackendError(f"glGetError after drawing scene {scene.id}: {', '.join(errors)}")
