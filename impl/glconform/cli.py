@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 
 
@@ -108,7 +109,7 @@ def _cmd_run(args) -> int:
     run_dir = Path(args.out) / (args.run_id or new_run_id())
     progress = Progress(len(scenes) * len(names))
     summary = run_suite(scenes, names, run_dir, Path(args.references), Path(args.expectations),
-                        _tolerance_overrides(args), progress.step)
+                        _tolerance_overrides(args), progress.step, jobs=args.jobs)
     from .report import build_report
     index = build_report(run_dir)
     print(format_summary(summary))
@@ -195,6 +196,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--references", default="references", help="golden references (default: references)")
     p.add_argument("--expectations", default="conformance/expectations",
                    help="known-failure files (default: conformance/expectations)")
+    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                   help="backends checked side by side in worker processes (default: the number of cores)")
     p.add_argument("--update-expectations", action="store_true",
                    help="write each backend's known-failure file from this run's failures")
     _add_tolerance_options(p)

@@ -3,6 +3,7 @@ top-down as every viewer expects, so this module is the one place that flips row
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -32,14 +33,17 @@ def write_image(path: str | Path, image: np.ndarray, metadata: dict[str, str] | 
     spec = oiio.ImageSpec(w, h, c, oiio.UINT8)
     for key, value in (metadata or {}).items():
         spec.attribute(key, str(value))
+    # written under a temporary name and renamed, so a reader (or a second writer of the same file) never sees half
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp{path.suffix}")
     out = oiio.ImageOutput.create(str(path))
-    if out is None or not out.open(str(path), spec):
+    if out is None or not out.open(str(tmp), spec):
         raise ImageFileError(f"{path}: cannot write image: {oiio.geterror()}")
     try:
         if not out.write_image(image):
             raise ImageFileError(f"{path}: cannot write image: {out.geterror()}")
     finally:
         out.close()
+    os.replace(tmp, path)
 
 
 def read_image(path: str | Path, channels: int | None = 4) -> tuple[np.ndarray, dict[str, str]]:

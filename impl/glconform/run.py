@@ -121,10 +121,10 @@ class RunWriter:
 
 
 def evaluate(scene: Scene, opened: OpenedBackend, store: GoldenStore | None, writer: RunWriter | None,
-             tolerance_overrides: dict | None = None) -> SceneResult:
+             tolerance_overrides: dict | None = None, content_hash: str | None = None) -> SceneResult:
     """One scene on one backend -> a result (never raises for backend or golden problems)."""
     start = time.perf_counter()
-    result = SceneResult(scene_id=scene.id, scene_hash=scene_hash(scene), family=scene.family,
+    result = SceneResult(scene_id=scene.id, scene_hash=content_hash or scene_hash(scene), family=scene.family,
                          backend=opened.name, verdict=ERROR, message="", parameters=dict(scene.parameters))
     expected = actual = categories = None
     bits = 8
@@ -156,7 +156,8 @@ def evaluate(scene: Scene, opened: OpenedBackend, store: GoldenStore | None, wri
                 result.counts = dict(v.counts)
                 result.worst = dataclasses.asdict(v.worst) if v.worst else None
                 result.tolerance = v.tolerance.to_dict()
-                result.findings = [dataclasses.asdict(f) for f in v.findings]
+                result.findings = [{"category": f.category, "rule": f.rule, "message": f.message,
+                                    "pixels": [list(p) for p in f.pixels]} for f in v.findings]
                 result.stats = dict(v.stats)
     except GoldenError as e:
         result.verdict, result.message, result.error = ERROR, f"error: {e}", str(e)
@@ -224,28 +225,72 @@ class Progress:
             self.stream.write(f"{self.done}/{self.total} ({time.perf_counter() - self.start:.1f} s)\n")
 
 
-def run_suite(scenes: list[Scene], backend_names: list[str], run_dir: Path, references: Path | None = None,
-              expectations_dir: Path | None = None, tolerance_overrides: dict | None = None,
-              progress: Callable[[str], None] | None = None) -> RunSummary:
-    """Run every scene on every backend; write images and results.json into run_dir."""
+def _run_backend(name: str, scenes: list[Scene], hashes: list[str], run_dir: Path, references: Path | None,
+                 expectations_dir: Path | None, tolerance_overrides: dict | None,
+                 progress=None) -> tuple[OpenedBackend, list[SceneResult]]:
+    """Every scene on one backend, in this process (the unit of work of a run's worker processes)."""
     writer = RunWriter(run_dir)
     store = GoldenStore(references) if references is not None else None
-    backends = open_backends(backend_names, expectations_dir)
+    opened = open_backends([name], expectations_dir)[0]
     results = []
     try:
-        for opened in backends:
-            for scene in scenes:
-                results.append(evaluate(scene, opened, store, writer, tolerance_overrides))
-                if progress:
-                    progress(f"{opened.name} {scene.id}")
+        for scene, content_hash in zip(scenes, hashes):
+            results.append(evaluate(scene, opened, store, writer, tolerance_overrides, content_hash))
+            if progress is not None:
+                progress(f"{opened.name} {scene.id}")
     finally:
-        for opened in backends:
-            if opened.backend is not None:
-                try:
-                    opened.backend.close()
-                except Exception:
-                    pass
-    writer.finish(run_dir.name, backends, results, {s.id: s for s in scenes})
+        if opened.backend is not None:
+            try:
+                opened.backend.close()
+            except Exception:
+                pass
+    return OpenedBackend(opened.name, None, opened.info, opened.error, opened.expectations), results
+
+
+def _pool_task(args):
+    *rest, queue = args
+    return _run_backend(*rest, progress=queue.put)
+
+
+def run_suite(scenes: list[Scene], backend_names: list[str], run_dir: Path, references: Path | None = None,
+              expectations_dir: Path | None = None, tolerance_overrides: dict | None = None,
+              progress: Callable[[str], None] | None = None, jobs: int = 1) -> RunSummary:
+    """Run every scene on every backend; write images and results.json into run_dir.
+
+    With jobs > 1, backends run side by side in spawned worker processes (one backend per task), so the
+    comparator's work on one backend overlaps the rendering of another."""
+    run_dir = Path(run_dir)
+    hashes = [scene_hash(s) for s in scenes]
+    outcomes: dict[str, tuple[OpenedBackend, list[SceneResult]]] = {}
+    if jobs <= 1 or len(backend_names) <= 1:
+        for name in backend_names:
+            outcomes[name] = _run_backend(name, scenes, hashes, run_dir, references, expectations_dir,
+                                          tolerance_overrides, progress)
+    else:
+        import multiprocessing as mp
+        import threading
+        from concurrent.futures import ProcessPoolExecutor
+        ctx = mp.get_context("spawn")
+        # ProcessPoolExecutor's workers are not daemonic, so each can start its own GL worker processes
+        with ctx.Manager() as manager:
+            queue = manager.Queue()
+
+            def relay():
+                for label in iter(queue.get, None):
+                    if progress is not None:
+                        progress(label)
+            thread = threading.Thread(target=relay, daemon=True)
+            thread.start()
+            with ProcessPoolExecutor(min(jobs, len(backend_names)), mp_context=ctx) as pool:
+                tasks = [(n, scenes, hashes, run_dir, references, expectations_dir, tolerance_overrides, queue)
+                         for n in backend_names]
+                for name, outcome in zip(backend_names, pool.map(_pool_task, tasks)):
+                    outcomes[name] = outcome
+            queue.put(None)
+            thread.join()
+    backends = [outcomes[n][0] for n in backend_names]
+    results = [r for n in backend_names for r in outcomes[n][1]]
+    RunWriter(run_dir).finish(run_dir.name, backends, results, {s.id: s for s in scenes})
     return RunSummary(run_dir, results, backends, summarize(results))
 
 
