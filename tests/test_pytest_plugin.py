@@ -1,0 +1,93 @@
+"""The pytest plugin end to end, in a separate pytest process: parametrization, verdicts as outcomes,
+expectations as xfail, reports merged across xdist workers, JUnit XML."""
+
+import json
+import xml.etree.ElementTree as ET
+
+import pytest
+
+from glconform.run import suite_scenes
+
+pytest_plugins = ["pytester"]
+
+MODULE = '''
+FAMILY = "examples"
+
+
+def test_scene(glconform_case):
+    glconform_case.check()
+'''
+EXAMPLES = {s.id for s in suite_scenes(["examples"])}
+# Drawn by hand from the example scenes: Bresenham and edge walking get the filled triangle and the counted fan
+# wrong (inclusive spans), the two lit scenes need lighting, which the classic backends lack; both lines pass with
+# allowed deviations (Bresenham's extra endpoint is rule 2's one fragment).
+BRESENHAM_FAILS = {"examples/unlit-triangle", "examples/watertight-fan"}
+BRESENHAM_SKIPS = {"examples/lit-surface", "examples/spot-light"}
+
+
+@pytest.fixture
+def project(pytester):
+    pytester.makepyfile(test_examples=MODULE)
+    return pytester
+
+
+def _args(project, *extra):
+    from glconform.golden import default_references_dir
+    return ["--references", str(default_references_dir()), "--expectations", str(project.path / "exp"), *extra]
+
+
+def test_outcomes_and_ids(project):
+    result = project.runpytest_subprocess(*_args(project, "--backend", "reference", "--backend", "bresenham",
+                                                 "-p", "no:cacheprovider", "-v"))
+    n = len(EXAMPLES)
+    result.assert_outcomes(passed=n + n - len(BRESENHAM_FAILS) - len(BRESENHAM_SKIPS),
+                           failed=len(BRESENHAM_FAILS), skipped=len(BRESENHAM_SKIPS))
+    out = result.stdout.str()
+    assert "test_scene[reference:examples/line] PASSED" in out
+    assert "test_scene[bresenham:examples/watertight-fan] FAILED" in out
+    # the failure message names the categories and the worst pixel
+    assert "double hit" in out and "worst (" in out
+
+
+def test_expectations_turn_known_failures_into_xfail(project):
+    (project.path / "exp").mkdir()
+    (project.path / "exp" / "bresenham.txt").write_text(
+        "examples/unlit-triangle  # inclusive spans\nexamples/watertight-fan  # double hits on shared edges\n"
+        "examples/line  # stale pattern: the line passes\n")
+    result = project.runpytest_subprocess(*_args(project, "--backend", "bresenham", "-p", "no:cacheprovider"))
+    result.assert_outcomes(passed=len(EXAMPLES) - 4, xfailed=2, skipped=2)
+
+
+def test_report_merged_across_xdist_workers_and_junit(project, tmp_path):
+    report = tmp_path / "report"
+    junit = tmp_path / "junit.xml"
+    result = project.runpytest_subprocess(*_args(project, "--backend", "reference", "--backend", "bresenham",
+                                                 "--report", str(report), "-n", "2", f"--junitxml={junit}",
+                                                 "-p", "no:cacheprovider"))
+    result.assert_outcomes(passed=2 * len(EXAMPLES) - 4, failed=2, skipped=2)
+    data = json.loads((report / "results.json").read_text())
+    assert {(r["backend"], r["scene_id"]) for r in data["results"]} == \
+        {(b, s) for b in ("reference", "bresenham") for s in EXAMPLES}
+    assert {b["name"] for b in data["backends"]} == {"reference", "bresenham"}
+    assert (report / "index.html").is_file()
+    cases = ET.parse(junit).getroot().iter("testcase")
+    names = {c.get("name") for c in cases}
+    assert "test_scene[bresenham:examples/line]" in names and len(names) == 2 * len(EXAMPLES)
+
+
+def test_tolerance_override_is_recorded(project, tmp_path):
+    report = tmp_path / "r"
+    result = project.runpytest_subprocess(*_args(project, "--backend", "reference", "--shading-lsb", "7",
+                                                 "--report", str(report), "-p", "no:cacheprovider"))
+    result.assert_outcomes(passed=len(EXAMPLES))
+    data = json.loads((report / "results.json").read_text())
+    assert {r["tolerance"]["shading_lsb"] for r in data["results"]} == {7}
+
+
+def test_update_expectations_writes_the_failures(project):
+    result = project.runpytest_subprocess(*_args(project, "--backend", "bresenham", "--update-expectations",
+                                                 "-p", "no:cacheprovider"))
+    result.assert_outcomes(passed=len(EXAMPLES) - 4, failed=2, skipped=2)
+    lines = [ln.split()[0] for ln in (project.path / "exp" / "bresenham.txt").read_text().splitlines()
+             if ln and not ln.startswith("#")]
+    assert set(lines) == BRESENHAM_FAILS
