@@ -11,7 +11,8 @@
  *   - triangles: float edge functions at pixel centres, a pixel is inside when all three are >= 0, so a centre
  *     exactly on an edge shared by two triangles is drawn by both;
  *   - colours interpolate linearly in window space (no perspective correction); flat shading uses the last vertex;
- *   - no clipping: a primitive with a vertex at w <= 0 is dropped; no depth test, no lighting, no wide lines.
+ *   - no clipping: a primitive with a vertex at w <= 0 or more than 2^20 pixels away is dropped;
+ *     no depth test, no lighting, no wide lines.
  */
 #include <math.h>
 #include <stdint.h>
@@ -23,6 +24,7 @@
 
 #define SNAP 16.0          /* 4 subpixel bits */
 #define MAX_SIZE 8192
+#define GUARD 1048576.0    /* |window coordinate| beyond which a vertex's primitives are dropped */
 
 typedef struct { double m[4][4]; } Mat4;
 typedef struct { double x, y; int ok; double c[4]; } Vertex; /* window coordinates, colour */
@@ -178,6 +180,8 @@ static int draw_call(Target *t, const JsonValue *draw, const Mat4 *mvp, size_t i
             /* Viewport transform (the viewport is the whole framebuffer), then snapping to the subpixel grid. */
             v[i].x = snap((clip[0] / clip[3] + 1.0) * 0.5 * t->width);
             v[i].y = snap((clip[1] / clip[3] + 1.0) * 0.5 * t->height);
+            /* Without clipping, far-away vertices would overflow int pixel coordinates: drop their primitives. */
+            v[i].ok = fabs(v[i].x) < GUARD && fabs(v[i].y) < GUARD;
         }
     }
     const char *m = mode->string;
