@@ -142,7 +142,7 @@ def test_family_defaults():
     line = Scene(id="lines/x", width=8, height=8, draws=(Draw(mode="lines", positions=(p(0, 0), p(1, 1))),))
     tri = Scene(id="triangles/x", width=8, height=8, draws=(Draw(mode="triangles", positions=QUAD[:3]),))
     assert [tolerance_family(s) for s in (line, tri, FLAT_LIT)] == ["lines", "triangles", "lighting"]
-    assert default_tolerance(line).shading_lsb == 3
+    assert default_tolerance(line).shading_lsb == 2 and default_tolerance(line).line_t_px == 0.5
     assert default_tolerance(tri).shading_lsb == 2
     assert default_tolerance(FLAT_LIT).shading_lsb == 3
     assert all(default_tolerance(s).shading_count == 0 and default_tolerance(s).tie_band_px is None

@@ -136,6 +136,11 @@ def test_missing_centre_without_watertightness_is_coverage_or_ownership():
     assert result.category_map[4, 4] == CATEGORY_INDEX["edge ownership"]
     assert compare(mesh(watertight=False), expected, actual,
                    Tolerance(coverage_count=1)).verdict.verdict == PASS_ALLOWED
+    # additive with one colour, so hits are counted even without the watertight promise: two hits on (3,5) is a
+    # coverage difference, not shading
+    actual = expected.copy()
+    actual[5, 3] = (2 * UNIT, 2 * UNIT, 2 * UNIT, 255)
+    assert compare(mesh(watertight=False), expected, actual).verdict.counts == {"coverage": 1}
 
 
 def test_gap_is_found_without_additive_blending():
@@ -163,8 +168,13 @@ def test_flat_colours_swapped_on_the_shared_edge_are_edge_ownership():
     result = compare(scene, expected, actual)
     assert result.verdict.verdict == PASS_ALLOWED
     assert result.verdict.counts == {"edge ownership": 5}
-    # the same colour change on (4,3), inside A and 1/sqrt(2) px from the diagonal, is shading
+    # B's blue on (4,3), inside A and 1/sqrt(2) px from the diagonal: B's fragment outside the tie band, coverage
     actual[3, 4] = (0, 0, 255, 255)
+    result = compare(scene, expected, actual)
+    assert result.verdict.counts == {"edge ownership": 5, "coverage": 1}
+    assert result.category_map[3, 4] == CATEGORY_INDEX["coverage"]
+    # a colour neither triangle gives there is shading
+    actual[3, 4] = (200, 0, 0, 255)
     result = compare(scene, expected, actual)
     assert result.verdict.counts == {"edge ownership": 5, "shading": 1}
     assert result.category_map[3, 4] == CATEGORY_INDEX["shading"]

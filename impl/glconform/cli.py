@@ -45,6 +45,8 @@ def _cmd_compare(args) -> int:
         overrides["line_deviations"] = False
     if args.interior_only:
         overrides["interior_only"] = True
+    if args.line_t_px is not None:
+        overrides["line_t_px"] = args.line_t_px
     tolerance = default_tolerance(scene, **overrides)
     backend = open_backend(args.backend)
     try:
@@ -174,6 +176,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-line-deviations", action="store_true",
                    help="do not accept the allowed line deviations of GL 4.6 section 14.5.1")
     p.add_argument("--interior-only", action="store_true", help="judge shading only away from edges")
+    p.add_argument("--line-t-px", type=float, help="line colours may differ by this many pixels of their gradient")
     p.set_defaults(func=_cmd_compare)
 
     p = sub.add_parser("backends", help="list every known backend: GL strings and subpixel bits of the available "

@@ -84,7 +84,8 @@ def _worst(facts: PixelFacts, cats: np.ndarray, failing: list[str]) -> PixelRepo
 
 
 def _message(verdict: str, counts: dict[str, int], rules: list[str], worst: PixelReport | None,
-             tolerance: Tolerance, notes: list[str], stats: dict) -> str:
+             tolerance: Tolerance, notes: list[str], stats: dict, allowance: np.ndarray | None = None,
+             width: int = 0) -> str:
     parts = []
     for name in CATEGORIES[1:]:
         n = counts.get(name, 0)
@@ -110,7 +111,8 @@ def _message(verdict: str, counts: dict[str, int], rules: list[str], worst: Pixe
         body += (f"; worst ({worst.x}, {worst.y}) expected {_tuple(worst.expected)} actual {_tuple(worst.actual)} "
                  f"diff {worst.difference}")
         if worst.category == "shading":
-            body += f" > {tolerance.shading_lsb} LSB"
+            extra = int(allowance[worst.y * width + worst.x]) if allowance is not None else 0
+            body += f" > {tolerance.shading_lsb}" + (f" + {extra} (line gradient)" if extra else "") + " LSB"
         else:
             body += " (within tolerance)" if worst.category == "match" else f" ({worst.category})"
     if not tolerance.line_deviations and counts.get("diamond-exit: allowed"):
@@ -182,9 +184,11 @@ def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: T
         tri_region[:] = True
 
     handled = np.zeros(W * H, bool)
+    allowance = np.zeros(W * H)  # extra LSB of the magnitude gate, per pixel (line colour gradients)
     rules: set[str] = set()
     if has_lines:
-        lr = classify_lines(scene, facts, lines, layout, reference_bits, line_region)
+        lr = classify_lines(scene, facts, lines, layout, reference_bits, line_region, tolerance.shading_lsb,
+                            tolerance.line_t_px)
         cats[lr.allowed] = CATEGORY_INDEX["diamond-exit: allowed"]
         cats[lr.violation] = CATEGORY_INDEX["diamond-exit: violation"]
         cats[lr.coverage] = CATEGORY_INDEX["coverage"]
@@ -192,6 +196,8 @@ def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: T
         findings += lr.findings
         notes += lr.notes if lr.violation.size or lr.allowed.size else []
         rules = {f.rule for f in lr.findings if f.category == "diamond-exit: violation"}
+        if lr.allowance is not None:
+            allowance = lr.allowance
     if has_tris:
         tr = classify_triangles(scene, facts, tris, layout, band, tri_region, tolerance.shading_lsb)
         cats[tr.gap] = CATEGORY_INDEX["gap"]
@@ -212,7 +218,7 @@ def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: T
     if tolerance.interior_only and has_tris:
         p0, p1, _ = triangle_edges(tris)
         candidates &= ~near_mask(p0, p1, INTERIOR_MARGIN_PX, W, H)
-    over = shading.gate(candidates, facts.diff, tolerance.shading_lsb)
+    over = shading.gate(candidates, facts.diff, tolerance.shading_lsb, allowance)
     cats[over] = CATEGORY_INDEX["shading"]
     judged = facts.diff[candidates]
     if judged.size:
@@ -248,6 +254,6 @@ def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: T
     else:
         verdict = PASS
     worst = _worst(facts, cats, failing)
-    message = _message(verdict, counts, sorted(rules), worst, tolerance, notes, stats)
+    message = _message(verdict, counts, sorted(rules), worst, tolerance, notes, stats, allowance, W)
     return Comparison(Verdict(verdict, message, counts, worst, tolerance, findings, stats), cats.reshape(H, W),
                       diff2d)

@@ -21,12 +21,12 @@ from ..reference.framebuffer import to_unorm8
 from ..reference.geometry import AttributeLayout, Primitives
 from ..scene import Scene
 from .pixels import PixelFacts, hit_counts
-from .proximity import near_mask
+from .proximity import near_mask, segment_neighbourhood
 from .verdict import Finding
 
 BOUNDARY_ZONE_PX = 1.0
+NEIGHBOUR_PX = 1.5  # how far from its edges a triangle may produce a pixel another triangle owns
 MAX_FINDING_PIXELS = 1000
-CHUNK = 1 << 21  # (pixel, triangle) pairs per batch when testing which triangles hold a pixel centre
 
 
 @dataclass
@@ -78,44 +78,86 @@ def _boundary_edges(tris: Primitives) -> np.ndarray:
     return counts[inv.reshape(-1)] == 1
 
 
-def _ownership_visible(pids: np.ndarray, width: int, tris: Primitives, colours: np.ndarray | None, band: float,
-                       shading_lsb: int) -> np.ndarray:
-    """For pixels covered in both images whose colour differs and whose centre is in the tie band: whether giving the
-    centre to another triangle holding it (within the band) changes its colour by more than shading_lsb. Only then
-    is the difference edge ownership; triangles sharing interpolated vertex colours agree on their shared edge, so
-    a difference there is shading."""
+def _neighbours(pids: np.ndarray, facts: PixelFacts, tris: Primitives, colours: np.ndarray, band: float
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(pixel, triangle) pairs for the triangles with an edge within NEIGHBOUR_PX of each pixel centre (a triangle
+    that takes a pixel it should not is that close), with the RGBA8 colour the triangle gives the pixel
+    (perspective-correct barycentrics at the centre, clamped to the triangle) and whether the centre lies in the
+    triangle or within `band` of it."""
+    W, H = facts.width, facts.height
+    n = len(tris.order)
+    p0, p1, owner = triangle_edges(tris)
+    seg, x, y, _ = segment_neighbourhood(p0, p1, NEIGHBOUR_PX, W, H)
+    pid = y * W + x
+    want = np.zeros(W * H, bool)
+    want[pids] = True
+    keep = want[pid]
+    pairs = np.unique(pid[keep] * n + owner[seg[keep]])
+    pid, tri = pairs // n, pairs % n
+    w = tris.window[tri, :, :2]
+    c = np.stack([pid % W + 0.5, pid // W + 0.5], axis=1)
+    area = ((w[:, 1, 0] - w[:, 0, 0]) * (w[:, 2, 1] - w[:, 0, 1])
+            - (w[:, 2, 0] - w[:, 0, 0]) * (w[:, 1, 1] - w[:, 0, 1]))
+    safe = np.where(area == 0, 1e-30, area)
+    lam = np.empty((len(pid), 3))
+    inside = area != 0
+    for e in range(3):
+        a, b = w[:, (e + 1) % 3], w[:, (e + 2) % 3]
+        d = b - a
+        f = (d[:, 0] * (c[:, 1] - a[:, 1]) - d[:, 1] * (c[:, 0] - a[:, 0])) * np.sign(safe)  # > 0 inside
+        inside &= f >= -band * np.hypot(d[:, 0], d[:, 1])
+        lam[:, e] = f / np.abs(safe)
+    lam = np.clip(lam, 0.0, 1.0) * tris.inv_w[tri]  # 14.6.1 eq. 14.9: perspective-correct weights
+    lam /= np.maximum(lam.sum(axis=1, keepdims=True), 1e-30)
+    return pid, tri, to_unorm8(np.einsum("nk,nkc->nc", lam, colours[tri])), inside
+
+
+def _other_fragments(pids: np.ndarray, in_band: np.ndarray, facts: PixelFacts, tris: Primitives,
+                     colours: np.ndarray | None, band: float, shading_lsb: int) -> np.ndarray:
+    """For pixels covered in both images whose colour differs beyond the gate: whether the difference is which
+    triangle produced the pixel rather than how it was shaded.
+    - centre in the tie band: two triangles hold it (within the band) and give it colours more than the gate
+      apart (edge ownership moved across a colour edge);
+    - anywhere: the backend's colour is what a neighbouring triangle gives the pixel and the reference's is not,
+      by more than continuous shading explains (that triangle's gradient over the distance).
+    Triangles sharing interpolated vertex colours agree on their shared edge, so a difference there is shading."""
     out = np.zeros(len(pids), bool)
     if colours is None or len(pids) == 0 or len(tris.order) < 2:
         return out
+    N = facts.width * facts.height
+    pid, tri, c, inside = _neighbours(pids, facts, tris, colours, band)
+    hit = np.zeros(N, bool)
+    # tie band: spread of the colours of the triangles holding the centre
+    sel = inside & in_band[pid]
+    if sel.any():
+        sp, sc = pid[sel], c[sel]
+        starts = np.flatnonzero(np.r_[True, sp[1:] != sp[:-1]])  # pairs are sorted by pixel
+        count = np.diff(np.r_[starts, len(sp)])
+        spread = (np.maximum.reduceat(sc, starts) - np.minimum.reduceat(sc, starts)).max(axis=1)
+        hit[sp[starts][(count >= 2) & (spread > shading_lsb)]] = True
+    to_actual = np.abs(c - facts.actual[pid]).max(axis=1)
+    to_expected = np.abs(c - facts.expected[pid]).max(axis=1)
+    # the steepest neighbour bounds how far continuous shading can stray across NEIGHBOUR_PX (the triangle that
+    # holds the pixel in the reference is one of them)
+    grad = _gradient(tris, colours)[tri]
+    starts = np.flatnonzero(np.r_[True, pid[1:] != pid[:-1]])
+    steepest = np.repeat(np.maximum.reduceat(grad, starts), np.diff(np.r_[starts, len(pid)]))
+    continuity = 2 * NEIGHBOUR_PX * steepest
+    hit[pid[(to_actual <= shading_lsb) & (to_expected > shading_lsb + continuity)]] = True
+    return hit[pids]
+
+
+def _gradient(tris: Primitives, colours: np.ndarray) -> np.ndarray:
+    """(n,) the largest per-channel colour gradient of each triangle, LSB per pixel."""
     w = tris.window[:, :, :2]
-    area = ((w[:, 1, 0] - w[:, 0, 0]) * (w[:, 2, 1] - w[:, 0, 1])
-            - (w[:, 2, 0] - w[:, 0, 0]) * (w[:, 1, 1] - w[:, 0, 1]))
-    live = np.flatnonzero(area != 0)
-    if len(live) < 2:
-        return out
-    w, area, colours = w[live], area[live], colours[live]
-    orient = np.sign(area)
-    step = max(CHUNK // len(live), 1)
-    for start in range(0, len(pids), step):
-        p = pids[start:start + step]
-        cx = (p % width + 0.5)[:, None]
-        cy = (p // width + 0.5)[:, None]
-        lam = np.empty((len(p), len(live), 3))
-        inside = np.ones((len(p), len(live)), bool)
-        for e in range(3):
-            a, b = w[:, (e + 1) % 3], w[:, (e + 2) % 3]
-            dx, dy = b[:, 0] - a[:, 0], b[:, 1] - a[:, 1]
-            f = (dx * (cy - a[:, 1]) - dy * (cx - a[:, 0])) * orient  # > 0 inside
-            inside &= f >= -band * np.hypot(dx, dy)
-            lam[:, :, e] = f / np.abs(area)
-        lam = np.clip(lam, 0.0, 1.0)
-        lam /= np.maximum(lam.sum(axis=2, keepdims=True), 1e-30)
-        rgba = to_unorm8(np.einsum("ptk,tkc->ptc", lam, colours))
-        big = np.where(inside[:, :, None], rgba, -1).max(axis=1)
-        small = np.where(inside[:, :, None], rgba, 256).min(axis=1)
-        spread = (big - small).max(axis=1)
-        out[start:start + step] = (inside.sum(axis=1) >= 2) & (spread > shading_lsb)
-    return out
+    e = np.stack([w[:, 1] - w[:, 0], w[:, 2] - w[:, 0]], axis=1)          # (n, 2, 2) rows: edge vectors
+    dc = np.stack([colours[:, 1] - colours[:, 0], colours[:, 2] - colours[:, 0]], axis=1) * 255.0  # (n, 2, 4)
+    det = e[:, 0, 0] * e[:, 1, 1] - e[:, 0, 1] * e[:, 1, 0]
+    safe = np.where(det == 0, 1.0, det)
+    inv = np.stack([np.stack([e[:, 1, 1], -e[:, 0, 1]], axis=1),
+                    np.stack([-e[:, 1, 0], e[:, 0, 0]], axis=1)], axis=1) / safe[:, None, None]
+    g = np.einsum("nij,njc->nic", inv, dc)                                 # (n, 2, 4): d colour / dx, dy
+    return np.where(det == 0, 0.0, np.hypot(g[:, 0], g[:, 1]).max(axis=1))
 
 
 def _finding(category: str, pids: np.ndarray, width: int, message: str) -> Finding:
@@ -134,21 +176,21 @@ def classify_triangles(scene: Scene, facts: PixelFacts, tris: Primitives, layout
     p0, p1, _ = triangle_edges(tris)
     in_band = near_mask(p0, p1, band, W, H)
     colours = _vertex_colours(tris, layout, scene.shade_model == "flat")
-    counting = False
+    # hit counts: with additive blending and one colour for every triangle, a pixel holds k units for k hits
     count_e = facts.covered_e.astype(np.int64)
     count_a = facts.covered_a.astype(np.int64)
+    unit = _unit_colour(colours) if facts.additive else None
+    counting = unit is not None and bool(np.any(unit > 0))
+    if counting:
+        for count, values, cov in ((count_e, facts.expected, facts.covered_e),
+                                   (count_a, facts.actual, facts.covered_a)):
+            c = hit_counts(values, facts.clear, unit)
+            count[:] = np.where(cov, np.maximum(c, 1), 0)
     zone = np.zeros(N, bool)
     if scene.watertight:
-        unit = _unit_colour(colours)
-        if facts.additive and unit is not None and np.any(unit > 0):
-            counting = True
-            for count, values, cov in ((count_e, facts.expected, facts.covered_e),
-                                       (count_a, facts.actual, facts.covered_a)):
-                c = hit_counts(values, facts.clear, unit)
-                count[:] = np.where(cov, np.maximum(c, 1), 0)
-        elif not facts.additive:
+        if not facts.additive:
             notes.append("watertight scene without additive blending: gaps are found, double hits are invisible")
-        else:
+        elif not counting:
             notes.append("watertight scene whose triangles differ in colour: hits cannot be counted, "
                          "gaps are found, double hits are not")
         edge_is_boundary = _boundary_edges(tris)
@@ -159,18 +201,16 @@ def classify_triangles(scene: Scene, facts: PixelFacts, tris: Primitives, layout
         interior = (count_e == 1) & ~zone
         double = differs & (count_a >= 2) & (count_a > count_e) & (count_e <= 1) if counting else np.zeros(N, bool)
         gap = differs & interior & (count_a == 0)
-        cdiff = differs & (count_e != count_a) & ~double & ~gap
     else:
         double = gap = np.zeros(N, bool)
-        cdiff = differs & (facts.covered_e != facts.covered_a)
+    cdiff = differs & (count_e != count_a) & ~double & ~gap
+    # covered in both with the same count, colour beyond the gate: another triangle's fragment (ownership in the
+    # band, coverage outside it), else left to the shading gates
+    q = np.flatnonzero(differs & ~cdiff & ~gap & ~double & facts.covered_e & facts.covered_a
+                       & (facts.diff > shading_lsb))
+    cdiff[q[_other_fragments(q, in_band, facts, tris, colours, band, shading_lsb)]] = True
     ownership = cdiff & in_band
     coverage = cdiff & ~in_band
-    # covered in both with the same count, colour differs: edge ownership if the centre is on an edge where the
-    # triangles holding it have different colours, else left to the shading gates
-    colour_diff = differs & ~cdiff & ~gap & ~double & facts.covered_e & facts.covered_a
-    q = np.flatnonzero(colour_diff & in_band)
-    visible = _ownership_visible(q, W, tris, colours, band, shading_lsb)
-    ownership[q[visible]] = True
     handled = gap | double | ownership | coverage
 
     findings = []
@@ -182,8 +222,9 @@ def classify_triangles(scene: Scene, facts: PixelFacts, tris: Primitives, layout
         findings.append(_finding("double hit", d, W, f"double hit: {len(d)} pixel centre(s) produced by two or "
                                                      f"more triangles"))
     if len(c):
-        findings.append(_finding("coverage", c, W, f"coverage: {len(c)} pixel(s) covered in one image only, "
-                                                   f"farther than {band:.4g} px from every edge"))
+        findings.append(_finding("coverage", c, W, f"coverage: {len(c)} pixel(s) covered differently (in one image "
+                                                   f"only, or by another triangle), farther than {band:.4g} px "
+                                                   f"from every edge"))
     if len(o):
         findings.append(_finding("edge ownership", o, W, f"edge ownership: {len(o)} pixel centre(s) within "
                                                          f"{band:.4g} px of an edge owned differently"))

@@ -50,6 +50,7 @@ class LineResult:
     handled: np.ndarray      # (N,) bool: the line-differing pixels (coverage or hit count differs)
     findings: list[Finding] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    allowance: np.ndarray | None = None  # (N,) extra LSB the shading gate grants line pixels (line_t_px)
 
 
 def _xy(pids: np.ndarray, width: int) -> tuple[tuple[int, int], ...]:
@@ -96,23 +97,65 @@ def _groups(major: np.ndarray, minor: np.ndarray, weight: np.ndarray | None = No
             np.add.reduceat(w, starts))
 
 
-def _within_group(cols, lo, hi, m, n, offset: int) -> tuple[np.ndarray, np.ndarray]:
-    """Whether column m + offset has a group, and whether (m, n) lies within one unit of it."""
-    if len(cols) == 0:
-        return np.zeros(len(m), bool), np.zeros(len(m), bool)
-    target = m + offset
-    pos = np.clip(np.searchsorted(cols, target), 0, len(cols) - 1)
-    has = cols[pos] == target
-    return has, has & (n >= lo[pos] - 1) & (n <= hi[pos] + 1)
+_KEY = np.int64(1 << 24)  # (segment, column) keys: columns are within the guard band, |c| < 2^23
+
+
+class _Rule1:
+    """Rule 1 for any (segment, fragment) pairs at once: the fragment lies within one unit of the diamond-exit
+    fragments of the same column (row, for y-major segments); in a column without any, within one unit of those
+    of a neighbouring column, or of a pixel holding an endpoint (what drawing the closed segment adds; a segment
+    inside one diamond has no diamond-exit fragment at all)."""
+
+    def __init__(self, seg_e, xy_e, x_major, vertices, s):
+        self.x_major = x_major
+        major = np.where(x_major[seg_e], xy_e[:, 0], xy_e[:, 1])
+        minor = np.where(x_major[seg_e], xy_e[:, 1], xy_e[:, 0])
+        keys, lo, hi, _ = _groups(seg_e * _KEY + major, minor)
+        self.keys, self.lo, self.hi = keys, lo, hi
+        self.ends = np.floor(vertices / s).astype(np.int64)  # (n, 2, 2) pixels holding the endpoints
+
+    def _look(self, seg, m, n, offset):
+        if len(self.keys) == 0:
+            z = np.zeros(len(seg), bool)
+            return z, z
+        key = seg * _KEY + m + offset
+        pos = np.clip(np.searchsorted(self.keys, key), 0, len(self.keys) - 1)
+        has = self.keys[pos] == key
+        return has, has & (n >= self.lo[pos] - 1) & (n <= self.hi[pos] + 1)
+
+    def ok(self, seg: np.ndarray, xy: np.ndarray) -> np.ndarray:
+        xm = self.x_major[seg]
+        m = np.where(xm, xy[:, 0], xy[:, 1])
+        n = np.where(xm, xy[:, 1], xy[:, 0])
+        has0, ok0 = self._look(seg, m, n, 0)
+        _, okl = self._look(seg, m, n, -1)
+        _, okr = self._look(seg, m, n, 1)
+        ends = self.ends[seg]
+        ok_end = np.all(np.abs(xy[:, None, :] - ends) <= 1, axis=2).any(axis=1)
+        return np.where(has0, ok0, okl | okr | ok_end)
+
+
+def _gradient(lines: Primitives, layout: AttributeLayout, seg: np.ndarray, s: float, flat: bool) -> np.ndarray:
+    """Largest per-channel change of a segment's colour per pixel along it, in LSB."""
+    if flat or layout.stage != "colour":
+        return np.zeros(len(seg))
+    c = lines.attributes[seg][:, :, layout.FRONT]
+    length = np.hypot(*((lines.vertices[seg, 1] - lines.vertices[seg, 0]) / s).T)
+    return np.abs(c[:, 1] - c[:, 0]).max(axis=1) * 255.0 / np.maximum(length, 1.0)
 
 
 def classify_lines(scene: Scene, facts: PixelFacts, lines: Primitives, layout: AttributeLayout, bits: int,
-                   region: np.ndarray) -> LineResult:
-    """Categorize the line-differing pixels of `region` ((N,) bool) and check the four rules."""
+                   region: np.ndarray, shading_lsb: int, line_t_px: float) -> LineResult:
+    """Categorize the line-differing pixels of `region` ((N,) bool) and check the four rules.
+
+    Without blending a pixel may hold fragments of several segments that overlap there (corners, reversals) and
+    the image cannot tell which: such a pixel counts for every segment it fits (rule 1), and a rule is broken only
+    if no such reading of the image satisfies it. With additive blending hit counts settle it."""
     W, H = facts.width, facts.height
+    N = W * H
     n_seg = len(lines.order)
     empty = np.zeros(0, np.int64)
-    handled = np.zeros(W * H, bool)
+    handled = np.zeros(N, bool)
     if n_seg == 0:
         return LineResult(empty, empty, empty, handled)
     width = max(int(np.floor(scene.line_width + 0.5)), 1)
@@ -121,12 +164,14 @@ def classify_lines(scene: Scene, facts: PixelFacts, lines: Primitives, layout: A
     delta = v1 - v0
     x_major = np.abs(delta[:, 0]) >= np.abs(delta[:, 1])
     notes: list[str] = []
+    additive = facts.additive
 
     # expected fragments (diamond-exit), all of them for rule 1 look-ups; counted ones inside viewport and region
     seg_e, xy_e = wide_line_fragments(v0, v1, width, bits)
     in_view = (xy_e[:, 0] >= 0) & (xy_e[:, 0] < W) & (xy_e[:, 1] >= 0) & (xy_e[:, 1] < H)
     pid_e = np.where(in_view, xy_e[:, 1] * W + xy_e[:, 0], 0)
     use_e = in_view & region[pid_e]
+    rule1 = _Rule1(seg_e, xy_e, x_major, lines.vertices, s)
 
     relevant = region & (facts.covered_e | facts.covered_a)
     capture = CAPTURE_PX + (width - 1) / 2
@@ -144,14 +189,16 @@ def classify_lines(scene: Scene, facts: PixelFacts, lines: Primitives, layout: A
     first = np.r_[True, cp[1:] != cp[:-1]] if len(cp) else np.zeros(0, bool)
     group_start = np.maximum.accumulate(np.where(first, np.arange(len(cp)), 0)) if len(cp) else empty
     rank = np.arange(len(cp)) - group_start
+    fits = rule1.ok(cs, np.stack([cp % W, cp // W], axis=1)) if len(cp) else np.zeros(0, bool)
+    colour_stage = layout.stage == "colour"
+    colours = _segment_colours(scene, lines, layout, cs, cp, W, s) if colour_stage and len(cp) else None
 
     # fragments per pixel: with additive blending, value / unit; otherwise one per covered pixel
     count_e = facts.covered_e.astype(np.int64)
     count_a = facts.covered_a.astype(np.int64)
-    if facts.additive and len(cp):
-        if layout.stage == "colour":
-            p0, s0 = cp[first], cs[first]
-            unit = _segment_colours(scene, lines, layout, s0, p0, W, s)
+    if additive and len(cp):
+        if colour_stage:
+            p0, unit = cp[first], colours[first]
             for count, values, cov in ((count_e, facts.expected, facts.covered_e),
                                        (count_a, facts.actual, facts.covered_a)):
                 c = hit_counts(values[p0], facts.clear, unit)
@@ -159,39 +206,59 @@ def classify_lines(scene: Scene, facts: PixelFacts, lines: Primitives, layout: A
         else:
             notes.append("line hit counts not read: per-fragment lighting leaves no per-hit unit colour")
     line_diff = relevant & facts.differs & (count_e != count_a)
+    # covered in both, colour beyond the gate, where segments of different colours fit: which segment's fragment
+    # ended on top is a question of fragments (which segment produced the pixel), not of shading
+    if colours is not None and not additive:
+        act_fit = fits & facts.covered_a[cp]
+        fp, fc = cp[act_fit], colours[act_fit]  # still grouped by pixel
+        if len(fp):
+            starts = np.flatnonzero(np.r_[True, fp[1:] != fp[:-1]])
+            spread = np.zeros(N, np.int64)
+            spread[fp[starts]] = (np.maximum.reduceat(fc, starts) - np.minimum.reduceat(fc, starts)).max(axis=1)
+            line_diff |= (relevant & facts.covered_e & facts.covered_a & (facts.diff > shading_lsb)
+                          & (spread > shading_lsb))
     handled[line_diff] = True
 
     # assign the backend's fragments (pixel, segment, hits)
     act = facts.covered_a[cp]
-    if facts.additive:
+    if additive:
         c = count_a[cp]
         kept = act & (rank < c) & (expecting | (cd <= NEAR_PX + (width - 1) / 2) | (rank == 0))
     else:
         kept = act & (expecting | (rank == 0))
-    a_seg, a_pid = cs[kept], cp[kept]
+    a_seg, a_pid, a_fit = cs[kept], cp[kept], fits[kept]
     a_hits = np.ones(len(a_seg), np.int64)
-    if facts.additive and len(a_pid):
-        given = np.bincount(a_pid, minlength=W * H)
+    if additive and len(a_pid):
+        given = np.bincount(a_pid, minlength=N)
         rest = np.maximum(count_a[a_pid] - given[a_pid], 0)
         a_hits += np.where(rank[kept] == 0, rest, 0)
-    # pixels that differ but belong to no segment (beyond CAPTURE_PX of all of them)
-    has_cand = np.zeros(W * H, bool)
-    has_cand[cp] = True
+    # without blending: how many segments each covered pixel fits, and which other pixels could also be a
+    # segment's (covered, fitting it, given to another segment)
+    fit_count = np.bincount(cp[act & fits], minlength=N) if len(cp) else np.zeros(N, np.int64)
+    a_movable = np.zeros(len(a_seg), bool) if additive else (fit_count[a_pid] - a_fit) >= 1
+    optional = (np.zeros(n_seg, np.int64) if additive
+                else np.bincount(cs[act & fits & ~kept], minlength=n_seg))
+
     e_only_pairs = use_e & line_diff[pid_e] & ~facts.covered_a[pid_e]
-    owned = np.zeros(W * H, bool)
+    owned = np.zeros(N, bool)
     owned[a_pid[line_diff[a_pid]]] = True
     owned[pid_e[e_only_pairs]] = True
     coverage = np.flatnonzero(line_diff & ~owned)
 
+    # shading allowance: t stepped along the major axis instead of projected (see compare.tolerance)
+    allowance = np.zeros(N)
+    if line_t_px > 0 and len(cp):
+        allowance[cp[first]] = line_t_px * _gradient(lines, layout, cs[first], s, scene.shade_model == "flat")
+
     # per segment: sort pairs by segment for slicing
     ao = np.argsort(a_seg, kind="stable")
-    a_seg, a_pid, a_hits = a_seg[ao], a_pid[ao], a_hits[ao]
+    a_seg, a_pid, a_hits, a_fit, a_movable = a_seg[ao], a_pid[ao], a_hits[ao], a_fit[ao], a_movable[ao]
     a_bounds = np.searchsorted(a_seg, np.arange(n_seg + 1))
     e_bounds = np.searchsorted(seg_e, np.arange(n_seg + 1))  # diamond-exit output is ordered by segment
     touched = np.unique(np.concatenate([a_seg[line_diff[a_pid]], seg_e[e_only_pairs]]))
 
     findings: list[Finding] = []
-    violation = np.zeros(W * H, bool)
+    violation = np.zeros(N, bool)
     # (Finding, pixel ids) of allowed deviations, kept only where no violation claims the pixels
     allowed_findings: list[tuple[Finding, np.ndarray]] = []
 
@@ -210,24 +277,22 @@ def classify_lines(scene: Scene, facts: PixelFacts, lines: Primitives, layout: A
         violation[pids[line_diff[pids]]] = True
 
     prim = lambda i: ((int(lines.draw_index[i]), int(lines.primitive_index[i])),)  # noqa: E731
+    slack = 1 if width == 1 else width  # rule 2: one fragment, or one column group of a wide line
 
     for i in touched:
         i = int(i)
         mj = 0 if x_major[i] else 1
         mn = 1 - mj
         pid, xy, hits = frags_of(i)
+        sl = slice(a_bounds[i], a_bounds[i + 1])
+        fit, movable = a_fit[sl], a_movable[sl]
         exy, e_use, e_pid = expected_of(i)
         name = _describe(lines, i, s, bool(x_major[i]))
         axis = "column" if mj == 0 else "row"
-        cols, lo, hi, _ = _groups(exy[:, mj], exy[:, mn])
         m, n = xy[:, mj], xy[:, mn]
-        # rule 1: deviation of at most one unit from the corresponding fragment
-        has0, ok0 = _within_group(cols, lo, hi, m, n, 0)
-        _, okl = _within_group(cols, lo, hi, m, n, -1)
-        _, okr = _within_group(cols, lo, hi, m, n, +1)
-        ok = np.where(has0, ok0, okl | okr)
-        if not ok.all():
-            bad = ~ok
+        # rule 1: deviation of at most one unit from the corresponding fragment (unless another segment fits it)
+        bad = ~fit & ~movable
+        if bad.any():
             ref = exy[np.isin(exy[:, mj], m[bad])]
             findings.append(Finding(
                 VIOLATION, "rule 1",
@@ -236,35 +301,35 @@ def classify_lines(scene: Scene, facts: PixelFacts, lines: Primitives, layout: A
                 _frag_xy(xy[bad]), prim(i), _frag_xy(ref)))
             mark(pid[bad])
             mark(e_pid[e_use & np.isin(exy[:, mj], m[bad])])
-        # rule 2: the count differs by at most one (wide lines: the number of column groups)
-        a_cols, a_lo, a_hi, a_w = _groups(m, n, hits)
-        e_cols_counted = np.unique(exy[e_use, mj])
-        if width == 1:
-            got, want, unit = int(hits.sum()), int(e_use.sum()), "fragments"
-        else:
-            got, want, unit = len(a_cols), len(e_cols_counted), f"{axis} groups"
+        # rule 2: the count differs by at most one (wide lines: by one column group)
+        total = int(hits.sum())
+        low, high = total - int(movable.sum()), total + int(optional[i])
+        want = int(e_use.sum())
         counted = e_pid[e_use]
         extra = pid[~np.isin(pid, counted)]
         missing = counted[~np.isin(counted, pid)]
-        if abs(got - want) > 1:
+        rule2_ok = low - slack <= want <= high + slack
+        if not rule2_ok:
+            got = low if want < low else high
             findings.append(Finding(
                 VIOLATION, "rule 2",
-                f"rule 2: {name}: {got} {unit} where diamond-exit has {want} (may differ by one)",
+                f"rule 2: {name}: {got} fragments where diamond-exit has {want} (may differ by {slack})",
                 _xy(extra, W), prim(i), _xy(missing, W)))
             mark(extra)
             mark(missing)
-        # rule 3: no two fragments in one column (row); wide lines: at most `width` per group
-        crowded = a_cols[a_w > width]
+        # rule 3: no two fragments in one column (row); wide lines: at most `width` per column
+        cols, _, _, per_col = _groups(m, n, np.where(movable, 0, hits))
+        crowded = cols[per_col > width]
         if len(crowded):
             sel = np.isin(m, crowded)
             findings.append(Finding(
                 VIOLATION, "rule 3",
                 f"rule 3: {name}: {axis} {', '.join(str(int(c)) for c in crowded[:10])} "
-                f"hold{'s' if len(crowded) == 1 else ''} {int(a_w[a_w > width].max())} fragments "
+                f"hold{'s' if len(crowded) == 1 else ''} {int(per_col[per_col > width].max())} fragments "
                 f"(at most {width})",
                 _frag_xy(xy[sel]), prim(i), _frag_xy(exy[np.isin(exy[:, mj], crowded)])))
-            mark(pid[sel])
-        if ok.all() and abs(got - want) <= 1 and not len(crowded):
+            mark(pid[sel & ~movable])
+        if not bad.any() and rule2_ok and not len(crowded):
             # name the allowed deviations: moved fragments (rule 1) and the count difference (rule 2)
             x_extra = np.stack([extra % W, extra // W], axis=1) if len(extra) else np.zeros((0, 2), np.int64)
             x_miss = np.stack([missing % W, missing // W], axis=1) if len(missing) else np.zeros((0, 2), np.int64)
@@ -283,15 +348,15 @@ def classify_lines(scene: Scene, facts: PixelFacts, lines: Primitives, layout: A
                     what.append(f"{int((~lost).sum())} omitted")
                 allowed_findings.append((Finding(
                     ALLOWED, "rule 2",
-                    f"rule 2: {name}: {' and '.join(what)} fragment(s): {got} {unit} where diamond-exit has "
-                    f"{want} (may differ by one)",
+                    f"rule 2: {name}: {' and '.join(what)} fragment(s): {total} fragments where diamond-exit has "
+                    f"{want} (may differ by {slack})",
                     _frag_xy(x_extra[~moved]), prim(i), _frag_xy(x_miss[~lost])),
                     np.r_[extra[~moved], missing[~lost]]))
 
-    joint_findings, joints_checked = _joints(lines, x_major, delta, touched, s, W, facts.additive, frags_of,
+    joint_findings, joints_checked = _joints(lines, x_major, delta, touched, s, W, additive, frags_of,
                                              expected_of, mark)
     findings.extend(joint_findings)
-    if joints_checked and not facts.additive:
+    if joints_checked and not additive:
         notes.append("rule 4 duplicates need additive blending to be visible; omissions were checked")
     for f, pids in allowed_findings:
         if not violation[pids].any():
@@ -300,7 +365,7 @@ def classify_lines(scene: Scene, facts: PixelFacts, lines: Primitives, layout: A
     pix_owned = np.flatnonzero(line_diff & owned)
     viol = pix_owned[violation[pix_owned]]
     allow = pix_owned[~violation[pix_owned]]
-    return LineResult(allow, viol, coverage, handled, findings, notes)
+    return LineResult(allow, viol, coverage, handled, findings, notes, allowance)
 
 
 def _joints(lines, x_major, delta, touched, s, W, additive, frags_of, expected_of, mark

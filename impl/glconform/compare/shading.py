@@ -18,9 +18,11 @@ import numpy as np
 FLIP_MARGIN = 48
 
 
-def gate(candidates: np.ndarray, diff: np.ndarray, shading_lsb: int) -> np.ndarray:
-    """(N,) bool: candidates whose difference exceeds the magnitude gate."""
-    return candidates & (diff > shading_lsb)
+def gate(candidates: np.ndarray, diff: np.ndarray, shading_lsb: int, allowance: np.ndarray | None = None
+         ) -> np.ndarray:
+    """(N,) bool: candidates whose difference exceeds the magnitude gate (plus a per-pixel allowance in LSB)."""
+    limit = shading_lsb if allowance is None else shading_lsb + np.floor(allowance)
+    return candidates & (diff > limit)
 
 
 def statistics(expected: np.ndarray, actual: np.ndarray, diff: np.ndarray) -> dict[str, float]:

@@ -3,18 +3,21 @@
 The reference compared with itself is identical, so it passes under any of these; the gates are sized for what a
 conforming implementation may legitimately differ in:
 
-| family    | shading_lsb | shading_count | coverage_count | tie band          | why                                          |
-|-----------|-------------|---------------|----------------|-------------------|----------------------------------------------|
-| lines     | 3           | 0             | 0              | from subpixel bits| 14.5.1 interpolates by t, the projection of   |
-|           |             |               |                |                   | the fragment centre onto the segment; Mesa    |
-|           |             |               |                |                   | (and most rasterizers) step t along the major |
-|           |             |               |                |                   | axis, off by up to slope/2 pixel of the colour|
-|           |             |               |                |                   | gradient: 3 LSB on examples/line-strip        |
-| triangles | 2           | 0             | 0              | from subpixel bits| barycentrics in float or fixed point, round  |
-|           |             |               |                |                   | vs truncate in the unorm conversion: 1-2 LSB  |
-| lighting  | 3           | 0             | 0              | from subpixel bits| the lighting equation in float32 (GL) vs      |
-|           |             |               |                |                   | float64 (reference), pow() approximations and |
-|           |             |               |                |                   | interpolation of the lit colour: up to 3 LSB  |
+| family    | shading_lsb | shading_count | coverage_count | line_t_px | why                                          |
+|-----------|-------------|---------------|----------------|-----------|----------------------------------------------|
+| lines     | 2           | 0             | 0              | 0.5       | unorm rounding and fixed-point interpolation: |
+|           |             |               |                |           | 1-2 LSB; see line_t_px below                 |
+| triangles | 2           | 0             | 0              | 0.5       | barycentrics in float or fixed point, round  |
+|           |             |               |                |           | vs truncate in the unorm conversion: 1-2 LSB  |
+| lighting  | 3           | 0             | 0              | 0.5       | the lighting equation in float32 (GL) vs      |
+|           |             |               |                |           | float64 (reference), pow() approximations and |
+|           |             |               |                |           | interpolation of the lit colour: up to 3 LSB  |
+
+line_t_px: 14.5.1 interpolates a line fragment's colour by t, the projection of its centre onto the segment; Mesa
+(and most rasterizers) step t along the major axis instead. The two differ by slope x (the centre's distance from
+the line) <= 1/2 pixel along the line, so a line pixel may differ by shading_lsb + 0.5 x the segment's colour
+gradient per pixel (0 for constant colours). Measured: up to 0.32 pixel's worth on the example strip with
+osmesa-llvmpipe (3 LSB on a 9.4 LSB/pixel gradient).
 
 The tie band defaults to the snapping uncertainty 2^-backend_bits + 2^-reference_bits pixels (each side rounds its
 vertices to its own grid, GL 4.6 section 14.6); `tie_band_px` overrides it. Allowed line deviations (14.5.1) are
@@ -29,9 +32,9 @@ from ..scene import Scene
 from .verdict import Tolerance
 
 FAMILY_TOLERANCES = {
-    "lines": Tolerance(shading_lsb=3, shading_count=0, coverage_count=0),
-    "triangles": Tolerance(shading_lsb=2, shading_count=0, coverage_count=0),
-    "lighting": Tolerance(shading_lsb=3, shading_count=0, coverage_count=0),
+    "lines": Tolerance(shading_lsb=2, shading_count=0, coverage_count=0, line_t_px=0.5),
+    "triangles": Tolerance(shading_lsb=2, shading_count=0, coverage_count=0, line_t_px=0.5),
+    "lighting": Tolerance(shading_lsb=3, shading_count=0, coverage_count=0, line_t_px=0.5),
 }
 
 

@@ -35,6 +35,7 @@ class Tolerance:
     tie_band_px: float | None = None  # distance from an edge within which coverage may differ; None: from subpixel bits
     line_deviations: bool = True  # accept the four allowed deviations of GL 4.6 section 14.5.1
     interior_only: bool = False   # judge shading only away from edges (for backends with other interpolation)
+    line_t_px: float = 0.5        # line pixels may also differ by this many pixels' worth of the line's colour gradient
 
     def to_dict(self) -> dict:
         return asdict(self)
