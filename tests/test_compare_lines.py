@@ -308,3 +308,45 @@ def test_classic_backends_at_reference_bits(bits):
     result = compare(SINGLE, render(SINGLE, bits), BresenhamBackend().render(SINGLE), None, bits)
     assert result.verdict.verdict == PASS_ALLOWED
     assert result.verdict.tolerance.tie_band_px == pytest.approx(2 * 2.0 ** -bits)
+
+
+def test_overlapping_segments_without_blending_are_read_in_the_backend_s_favour():
+    # A = (1.5, 2.5) -> (12.5, 2.5) fills row 2, columns 1..11. B = (12.5, 2.5) -> (1.5, 4.5) comes back two rows
+    # up (x-major, right to left, slope -2/11). A backend that draws B one row
+    # low (every fragment one unit from its own: rule 1 allows it) puts B's row-3 fragments onto A's row 2, where
+    # without blending the image shows one fragment for two. Read as "both segments produced it", every rule holds.
+    a_scene = line_scene("lines", [(1.5, 2.5), (12.5, 2.5)])
+    b_scene = line_scene("lines", [(12.5, 2.5), (1.5, 4.5)])
+    strip = line_scene("line_strip", [(1.5, 2.5), (12.5, 2.5), (1.5, 4.5)])
+
+    class LowSecondSegment(Modified):
+        def render(self, scene):
+            image = render(a_scene).copy()
+            b = render(b_scene)
+            image[:-1][b[1:, :, 0] > 0] = b[1:][b[1:, :, 0] > 0]
+            return image
+
+    image = LowSecondSegment("low-b", None).render(strip)
+    b_rows = {y for _, y in covered(render(b_scene))}
+    assert 3 in b_rows and 2 in b_rows  # so some of B's moved fragments land on A's row
+    result = run(strip, LowSecondSegment("low-b", None))
+    assert result.verdict.verdict == PASS_ALLOWED, result.verdict.message
+    assert not [f for f in result.verdict.findings if f.category == "diamond-exit: violation"]
+    assert image[2, 1:12, 0].all()
+
+
+def test_line_colour_gradient_allowance():
+    # (0.5, 4.5) -> (16.5, 4.5) from (1, 0.5, 0) to (0, 0.5, 0): fragments c = 0..15 have t = c/16 and
+    # R = round(255 (1 - c/16)); the gradient is 255/16 = 15.9 LSB per pixel. A backend whose t runs 0.3 pixel
+    # early adds about 5 LSB of R: within 2 + floor(0.5 * 15.9) = 9 LSB by default (line_t_px 0.5), over the plain
+    # 2 LSB gate with line_t_px 0 on the 15 fragments where R + 5 does not clip (c = 0 has R = 255).
+    scene = Scene(id="lines/gradient", width=32, height=8, projection=pixel_ortho(32, 8),
+                  draws=(Draw(mode="lines", positions=(p(0.5, 4.5), p(16.5, 4.5)),
+                              colors=((1.0, 0.5, 0.0, 1.0), (0.0, 0.5, 0.0, 1.0))),))
+    expected = render(scene)
+    assert [int(v) for v in expected[4, :17, 0]] == [round(255 * (1 - c / 16) + 1e-9) for c in range(16)] + [0]
+    actual = expected.copy()
+    actual[4, :16, 0] = np.minimum(actual[4, :16, 0].astype(int) + 5, 255)
+    assert compare(scene, expected, actual).verdict.verdict == PASS
+    v = compare(scene, expected, actual, Tolerance(shading_lsb=2, line_t_px=0.0)).verdict
+    assert v.verdict == FAIL and v.counts == {"shading": 15}
