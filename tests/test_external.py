@@ -17,7 +17,9 @@ import pytest
 from glconform.backends.base import BackendError, BackendUnavailable
 from glconform.backends.external import ExecBackend, decode_image, scene_request
 from glconform.backends.plugins import load_backend
-from glconform.scene import Draw, Scene
+from glconform.compare.verdict import ERROR, FAIL, PASS, PASS_ALLOWED
+from glconform.run import run_suite
+from glconform.scene import Draw, Scene, scene_from_dict, scene_to_dict
 from glconform.scene.matrices import ortho, pixel_ortho, translate
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -244,9 +246,10 @@ def misbehaving(request, misbehaving_script):
     backend.close()
 
 
-def tiny(how: str) -> Scene:
-    return scene_of(Draw("lines", ((0.5, 0.5), (2.5, 0.5))), size=(3, 2), id=f"{how}/case",
-                    clear_color=(0.2, 0.4, 0.6, 1.0))
+def tiny(how: str, n: int = 0) -> Scene:
+    """A 3x2 scene whose only line lies below the viewport: the correct image is the clear colour."""
+    return scene_of(Draw("lines", ((0.5, -5.5, 0, 1), (2.5, -5.5, 0, 1))), size=(3, 2),
+                    id=f"{how}/case" + (str(n) if n else ""), clear_color=(0.2, 0.4, 0.6, 1.0))
 
 
 CLEAR = [51, 102, 153, 255]  # round((0.2, 0.4, 0.6, 1) * 255)
@@ -361,3 +364,77 @@ def test_arguments_reach_the_program_unsplit_by_any_shell(tmp_path, misbehaving_
     """))
     backend = load_backend(f"exec:{shlex.quote(sys.executable)} {shlex.quote(str(argv_dump))} 'a b' '$HOME;' '|x'")
     assert backend.name == '["a b", "$HOME;", "|x", "--describe"]'
+
+
+# ------------------------------------------------------------------------------------------------ verdicts
+
+def canonical(scene: Scene) -> Scene:
+    """Vectors at full size, as scene files and families give them to the reference."""
+    return scene_from_dict(scene_to_dict(scene))
+
+
+def test_run_gives_error_verdicts_with_reasons_and_goes_on(tmp_path, misbehaving_script):
+    hows = ["crash", "ok", "exit1", "ok", "garbage", "ok", "half", "wrongsize", "ok"]
+    scenes = [canonical(tiny(how, i + 1)) for i, how in enumerate(hows)]
+    spec = f"exec:{shlex.quote(sys.executable)} {shlex.quote(str(misbehaving_script))} serve"
+    summary = run_suite(scenes, [spec], tmp_path / "run")
+    verdicts = [(r.scene_id.split("/")[0], r.verdict) for r in summary.results]
+    assert verdicts == [(how, PASS if how == "ok" else ERROR) for how in hows]
+    reasons = {r.scene_id.split("/")[0]: r.message for r in summary.results if r.verdict == ERROR}
+    assert "SIGSEGV" in reasons["crash"] and "exited with status 1" in reasons["exit1"]
+    assert "not a length-prefixed reply" in reasons["garbage"] and "closed its stdout" in reasons["half"]
+    assert "image of 4x2; the scene is 3x2" in reasons["wrongsize"]
+    assert all(f"misbehave: {how}" in reasons[how] for how in reasons)  # stderr reaches the verdict
+
+
+def joint_scenes() -> dict[str, Scene]:
+    quarter = (0.25, 0.25, 0.25, 0.25)
+    red = (0.25, 0.0, 0.0, 0.25)
+    return {s.id: canonical(s) for s in (
+        scene_of(Draw("lines", ((1.5, 1.5), (6.5, 3.5)), (GREEN, GREEN)), id="adapter/line"),
+        # two x-major, left-to-right segments sharing (4.5, 1.5): GL 4.6 14.5.1 rule 4 forbids a duplicate there
+        scene_of(Draw("line_strip", ((1.5, 1.5), (4.5, 1.5), (7.5, 2.5)), (quarter,) * 3), id="adapter/strip",
+                 blend="additive", clear_color=(0, 0, 0, 0)),
+        scene_of(Draw("triangles", ((1, 1), (7, 1), (7, 7), (1, 1), (7, 7), (1, 7)), (red,) * 6),
+                 id="adapter/square", blend="additive", watertight=True, clear_color=(0, 0, 0, 0)))}
+
+
+def findings_of(result) -> dict[tuple[str, str], set[tuple[int, int]]]:
+    return {(f["category"], f["rule"]): {tuple(p) for p in f["pixels"]} for f in result.findings}
+
+
+def test_c_example_differences_are_named(tmp_path, softrast):
+    summary = run_suite(list(joint_scenes().values()), [f"exec:{shlex.quote(str(softrast))}"], tmp_path / "run")
+    r = {res.scene_id.split("/")[1]: res for res in summary.results}
+    # Bresenham draws the last endpoint's pixel (6, 3): one fragment more than diamond-exit, allowed by rule 2.
+    assert r["line"].verdict == PASS_ALLOWED and r["line"].counts == {"diamond-exit: allowed": 1}
+    assert findings_of(r["line"])[("diamond-exit: allowed", "rule 2")] == {(6, 3)}
+    # Both segments draw the shared endpoint's pixel (4, 1): a duplicate fragment, rule 4 broken.
+    assert r["strip"].verdict == FAIL
+    assert (4, 1) in findings_of(r["strip"])[("diamond-exit: violation", "rule 4")]
+    # The inclusive edge test draws the diagonal centres (i+.5, i+.5), i = 1..6, in both triangles.
+    assert r["square"].verdict == FAIL and r["square"].counts == {"double hit": 6}
+    assert findings_of(r["square"])[("double hit", "double hit")] == {(i, i) for i in range(1, 7)}
+
+
+def test_pillow_differences_are_named(tmp_path):
+    pytest.importorskip("PIL", reason="Pillow is not installed; pip install Pillow")
+    scenes = joint_scenes()
+    line = canonical(scene_of(Draw("lines", ((1.5, 2.5), (5.5, 2.5)), (GREEN, GREEN)), id="adapter/hline"))
+    c = (0.25, 0.0, 0.0, 0.25)
+    square = canonical(scene_of(Draw("triangles", ((1.5, 1.5), (7.5, 1.5), (7.5, 7.5), (1.5, 1.5), (7.5, 7.5),
+                                                   (1.5, 7.5)), (c,) * 6), size=(9, 9), id="adapter/centres",
+                                blend="additive", watertight=True, clear_color=(0, 0, 0, 0)))
+    summary = run_suite([line, scenes["adapter/strip"], square], ["glconform.contrib.pillow_backend:PillowBackend"],
+                        tmp_path / "run")
+    r = {res.scene_id.split("/")[1]: res for res in summary.results}
+    # ImageDraw.line draws both endpoints: (5, 2) is one fragment more than diamond-exit (rule 2, allowed) ...
+    assert r["hline"].verdict == PASS_ALLOWED
+    assert findings_of(r["hline"])[("diamond-exit: allowed", "rule 2")] == {(5, 2)}
+    # ... and where a strip's segments meet it draws the shared pixel twice (rule 4).
+    assert (4, 1) in findings_of(r["strip"])[("diamond-exit: violation", "rule 4")]
+    # Closed polygons with corners on pixel centres: the 7 diagonal centres are drawn by both triangles (double
+    # hit); the bottom row (2..7, 1) and right column (7, 2..6) are drawn although the reference's top-left rule
+    # gives those edge centres to no triangle of this mesh (edge ownership, still watertight): 6 + 5 pixels.
+    assert r["centres"].verdict == FAIL and r["centres"].counts == {"double hit": 7, "edge ownership": 11}
+    assert findings_of(r["centres"])[("double hit", "double hit")] == {(i, i) for i in range(1, 8)}
