@@ -148,9 +148,9 @@ def classify_lines(scene: Scene, facts: PixelFacts, lines: Primitives, layout: A
                    region: np.ndarray, shading_lsb: int, line_t_px: float) -> LineResult:
     """Categorize the line-differing pixels of `region` ((N,) bool) and check the four rules.
 
-    Without blending a pixel may hold fragments of several segments that overlap there (corners, reversals) and
-    the image cannot tell which: such a pixel counts for every segment it fits (rule 1), and a rule is broken only
-    if no such reading of the image satisfies it. With additive blending hit counts settle it."""
+    Where segments cross or overlap (corners, reversals, crossings) the image cannot tell which segment produced a
+    pixel (without blending it may even hold fragments of several): a fragment is held against a rule only if no
+    other segment it fits could have produced it. Additive blending still shows duplicates at joints (rule 4)."""
     W, H = facts.width, facts.height
     N = W * H
     n_seg = len(lines.order)
@@ -232,12 +232,12 @@ def classify_lines(scene: Scene, facts: PixelFacts, lines: Primitives, layout: A
         given = np.bincount(a_pid, minlength=N)
         rest = np.maximum(count_a[a_pid] - given[a_pid], 0)
         a_hits += np.where(rank[kept] == 0, rest, 0)
-    # without blending: how many segments each covered pixel fits, and which other pixels could also be a
-    # segment's (covered, fitting it, given to another segment)
+    # where segments cross or overlap, the image does not say which segment a fragment (or a hit) came from: a
+    # fragment given to one segment that fits another is movable, and a pixel that fits a segment but went to
+    # another is optional for it; rules 1-3 hold if some reading of the image satisfies them
     fit_count = np.bincount(cp[act & fits], minlength=N) if len(cp) else np.zeros(N, np.int64)
-    a_movable = np.zeros(len(a_seg), bool) if additive else (fit_count[a_pid] - a_fit) >= 1
-    optional = (np.zeros(n_seg, np.int64) if additive
-                else np.bincount(cs[act & fits & ~kept], minlength=n_seg))
+    a_movable = (fit_count[a_pid] - a_fit) >= 1
+    optional = np.bincount(cs[act & fits & ~kept], minlength=n_seg)
 
     e_only_pairs = use_e & line_diff[pid_e] & ~facts.covered_a[pid_e]
     owned = np.zeros(N, bool)
