@@ -350,3 +350,21 @@ def test_line_colour_gradient_allowance():
     assert compare(scene, expected, actual).verdict.verdict == PASS
     v = compare(scene, expected, actual, Tolerance(shading_lsb=2, line_t_px=0.0)).verdict
     assert v.verdict == FAIL and v.counts == {"shading": 15}
+
+
+def test_scene_with_lines_and_triangles_splits_the_pixels():
+    # the hand-worked segment beside a triangle well away from it: the line's pixels get the line rules (Bresenham's
+    # extra endpoint (8,3), rule 2), the triangle's edge-walking differences are coverage questions, never line rules
+    red = (1.0, 0.0, 0.0, 1.0)
+    scene = Scene(id="mixed/test", width=32, height=16, projection=pixel_ortho(32, 16), draws=(
+        Draw(mode="triangles", positions=(p(20, 2), p(30, 2), p(25, 12)), colors=(red,) * 3),
+        Draw(mode="lines", positions=(p(1.5, 1.5), p(8.5, 3.5)), colors=(GREY, GREY))))
+    image = render(scene)
+    assert compare(scene, image, image.copy()).verdict.verdict == PASS
+    result = run(scene, BresenhamBackend())
+    [f] = by_rule(result, "rule 2", "diamond-exit: allowed")
+    assert f.pixels == ((8, 3),) and f.primitives == ((1, 0),)
+    assert result.category_map[3, 8] == ALLOWED
+    assert not [f for f in result.verdict.findings if f.category == "diamond-exit: violation"]
+    assert set(result.verdict.counts) <= {"diamond-exit: allowed", "coverage", "edge ownership"}
+    assert (result.category_map[:, 16:] == ALLOWED).sum() == 0

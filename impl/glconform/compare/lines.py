@@ -16,7 +16,11 @@ row for y-major lines; a fragment in a column without one corresponds to the nei
           interrupting continuity (the columns around the joint stay filled and 8-connected).
 
 Wide lines (14.5.2.1: a column or row of w fragments per step) are checked per column (row) group: rule 1 against
-the span of the diamond-exit group, rule 2 on the number of groups, rule 3 as "at most w fragments per group".
+the span of the diamond-exit group, rule 2 as "the count differs by at most one group (w fragments)", rule 3 as
+"at most w fragments per column".
+
+Where segments cross or overlap the image does not say which segment produced a pixel; a fragment is held against
+rules 1-3 only if no other segment it fits could have produced it (so a violation is never a reading artefact).
 """
 
 from __future__ import annotations
@@ -362,6 +366,10 @@ def classify_lines(scene: Scene, facts: PixelFacts, lines: Primitives, layout: A
         if not violation[pids].any():
             findings.append(f)
 
+    if len(coverage):
+        findings.append(Finding("coverage", "coverage",
+                                f"coverage: {len(coverage)} pixel(s) differ farther than {CAPTURE_PX:g} px from every "
+                                f"line segment, e.g. {_xy(coverage[:1], W)[0]}", _xy(coverage, W)))
     pix_owned = np.flatnonzero(line_diff & owned)
     viol = pix_owned[violation[pix_owned]]
     allow = pix_owned[~violation[pix_owned]]
