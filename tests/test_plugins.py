@@ -112,7 +112,7 @@ def test_module_factory_spec_loads_a_class_or_a_function():
 
 def test_file_spec_loads_the_tutorial_backend():
     backend = load_backend(f"{MINIMAL}:MinimalBackend")
-    assert backend.describe().features == {"triangles", "flat_shading"}
+    assert backend.describe().features == {"triangles", "flat_shading", "additive_blend"}
     tri = Draw("triangles", ((1, 1), (7, 1), (1, 7)), ((1, 0, 0, 1), (0, 1, 0, 1), (0, 0, 1, 1)))
     image = backend.render(scene_of(tri))
     # Strictly inside: centres (i+.5, j+.5) with i, j >= 1 and i+j+1 < 8.
@@ -126,6 +126,11 @@ def test_tutorial_backend_leaves_gaps_on_shared_edges():
     square = Draw("triangles", ((1, 1), (7, 1), (7, 7), (1, 1), (7, 7), (1, 7)), ((1, 1, 1, 1),) * 6)
     image = load_backend(f"{MINIMAL}:MinimalBackend").render(scene_of(square))
     assert covered(image) == {(i, j) for i in range(1, 7) for j in range(1, 7) if i != j}
+    # With additive blending every other centre is hit exactly once: round(0.25 * 255) = 64, never 128.
+    square = Draw("triangles", square.positions, ((0.25, 0, 0, 0.25),) * 6)
+    image = load_backend(f"{MINIMAL}:MinimalBackend").render(scene_of(square, blend="additive",
+                                                                       clear_color=(0, 0, 0, 0)))
+    assert np.count_nonzero(image[:, :, 0] == 64) == 30 and np.count_nonzero(image[:, :, 0]) == 30
 
 
 def test_tutorial_is_under_40_lines():

@@ -9,7 +9,7 @@ class MinimalBackend:
 
     def describe(self):
         return BackendInfo(name=self.name, kind="plugin", renderer="numpy point sampling", subpixel_bits=8,
-                           features=frozenset({"triangles", "flat_shading"}))
+                           features=frozenset({"triangles", "flat_shading", "additive_blend"}))
 
     def render(self, scene):
         w, h = scene.width, scene.height
@@ -28,11 +28,9 @@ class MinimalBackend:
                 e = [(x[k] - x[j]) * (py - y[j]) - (y[k] - y[j]) * (px - x[j]) for j, k in ((b, c), (c, a), (a, b))]
                 area = (x[b] - x[a]) * (y[c] - y[a]) - (y[b] - y[a]) * (x[c] - x[a])  # 2x signed area
                 inside = np.all([ei * area > 0 for ei in e], axis=0)  # strict: centres on an edge are not drawn
-                if scene.shade_model == "flat":
-                    image[inside] = color[c]  # the provoking vertex is the last one
-                else:
-                    weights = np.stack(e, axis=-1)[inside] / area
-                    image[inside] = weights @ color[[a, b, c]]
+                weights = np.stack(e, axis=-1)[inside] / area  # barycentric coordinates
+                value = color[c] if scene.shade_model == "flat" else weights @ color[[a, b, c]]  # flat: last vertex
+                image[inside] = value + image[inside] * (scene.blend == "additive")  # glBlendFunc(GL_ONE, GL_ONE)
         return np.rint(np.clip(image, 0, 1) * 255).astype(np.uint8)
 
     def close(self):
