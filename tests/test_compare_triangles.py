@@ -209,8 +209,8 @@ def test_tie_band_default_and_override_are_recorded():
     assert compare(MESH, image, image, Tolerance(tie_band_px=0.25)).verdict.tolerance.tie_band_px == 0.25
 
 
-def test_large_triangle_scene_is_fast_enough_to_run():
-    # a smoke test on a 256x256 fan: identical images take the fast path, a tie-rule change the full one
+def test_tie_rule_change_on_a_larger_fan_is_allowed():
+    # a 256x256 fan of 24 triangles (vertices off the pixel grid): another tie rule never makes gaps or double hits
     n = 24
     ang = np.linspace(0, 2 * np.pi, n + 1)
     ring = [p(128 + 100 * np.cos(t), 128 + 100 * np.sin(t)) for t in ang]
