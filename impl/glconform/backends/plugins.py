@@ -30,8 +30,7 @@ from .base import Backend, BackendUnavailable
 ENTRY_POINT_GROUP = "glconform.backends"
 EXEC_PREFIX = "exec:"
 SPEC_FORMS = "exec:PATH [ARGS], package.module:factory or path/to/file.py:factory"
-_ATTRIBUTE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
-_MODULE = _ATTRIBUTE
+_DOTTED_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")  # module names, attributes
 
 Factory = Callable[[], Backend]
 
@@ -129,11 +128,11 @@ def _import_module(name: str, spec: str):
 def load_factory(spec: str) -> Backend:
     """Load `package.module:factory` or `path/to/file.py:factory` and call the factory."""
     module_part, _, attribute = spec.rpartition(":")
-    if not _ATTRIBUTE.match(attribute):
+    if not _DOTTED_NAME.match(attribute):
         raise BackendUnavailable(f"backend spec {spec!r}: {attribute!r} is not a Python name; expected {SPEC_FORMS}")
     if module_part.endswith(".py"):
         module = _import_file(Path(module_part), spec)
-    elif _MODULE.match(module_part):
+    elif _DOTTED_NAME.match(module_part):
         module = _import_module(module_part, spec)
     else:
         raise BackendUnavailable(f"backend spec {spec!r}: {module_part!r} is neither a dotted module name nor a "
