@@ -107,16 +107,21 @@ def main() -> int:
                 row(f"{kind} {size}^2 x{count}", f"{t_ref:.3f}", f"{t_gl:.3f}", f"{t_ref / t_gl:.2f}",
                     f"{t_ref / count * 1e6:.1f}", f"{t_ref / size ** 2 * 1e9:.1f}")
 
-    print("\n== comparator ==")
-    row("scene", "Mpixel/s")
+    print("\n== comparator (1024^2) ==")
+    row("case", "Mpixel/s")
     for kind in ("triangles", "lines"):
         scene = random_scene(kind, 1024, 2000)
         expected = render(scene, bits)
-        actual = expected.copy()
-        actual[::7, ::5, 0] ^= 3  # some shading differences to classify
         tol = default_tolerance(scene)
-        t, _ = timed(lambda: compare(scene, expected, actual, tol, bits), 3)
-        row(f"{kind} 1024^2", f"{1024 * 1024 / t / 1e6:.1f}")
+        t, _ = timed(lambda: compare(scene, expected, expected.copy(), tol, bits), 3)
+        row(f"{kind}, identical", f"{1024 * 1024 / t / 1e6:.1f}")
+        actual = expected.copy()
+        actual[::7, ::5, 0] ^= 3  # scattered small differences: every pixel path of the comparator runs
+        t, _ = timed(lambda: compare(scene, expected, actual, tol, bits, flip=False), 3)
+        row(f"{kind}, 3% differ, no FLIP", f"{1024 * 1024 / t / 1e6:.1f}")
+        t, _ = timed(lambda: compare(scene, expected, actual, tol, bits), 1)
+        row(f"{kind}, 3% differ, FLIP", f"{1024 * 1024 / t / 1e6:.1f}")
+    print("(bench/bench_compare.py: more comparator cases, e.g. edge walking and Phong vs Blinn)")
 
     if llvm:
         llvm.close()

@@ -121,7 +121,7 @@ def _cmd_run(args) -> int:
         for path in update_from_results(Path(args.expectations), summary.results, previous):
             print(f"wrote {path}")
     for opened in summary.backends:
-        if opened.backend is None:
+        if opened.error:
             print(f"backend {opened.name}: {opened.error}")
     new = summary.new_failures
     print(f"{len(summary.results)} results, {len(new)} new failure(s) (not in conformance/expectations/)")

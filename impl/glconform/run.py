@@ -289,6 +289,12 @@ def run_suite(scenes: list[Scene], backend_names: list[str], run_dir: Path, refe
             queue.put(None)
             thread.join()
     backends = [outcomes[n][0] for n in backend_names]
+    taken = [b.name for b in backends]
+    for spec, opened in zip(backend_names, backends):
+        if taken.count(opened.name) > 1:  # two specs describing themselves alike: tell them apart by the spec
+            opened.name = spec
+            for r in outcomes[spec][1]:
+                r.backend = spec
     results = [r for n in backend_names for r in outcomes[n][1]]
     RunWriter(run_dir).finish(run_dir.name, backends, results, {s.id: s for s in scenes})
     return RunSummary(run_dir, results, backends, summarize(results))

@@ -137,6 +137,13 @@ def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: T
     band = tie_band(tolerance, subpixel_bits, reference_bits)
     tolerance = dataclasses.replace(tolerance, tie_band_px=band)  # the verdict records the band actually used
     W, H = scene.width, scene.height
+    if np.array_equal(expected, actual):  # most results of a conforming implementation: no per-pixel work
+        stats = {"mean_error": 0.0, "max_error": 0.0, "mse": 0.0, "differing_pixels": 0.0,
+                 "subpixel_bits": float(subpixel_bits), "reference_bits": float(reference_bits)}
+        if flip and shading.flip_available():
+            stats["flip_mean"] = 0.0
+        return Comparison(Verdict(PASS, "pass: identical", {}, None, tolerance, [], stats),
+                          np.zeros((H, W), np.uint8), np.zeros((H, W), np.uint8))
     facts = pixel_facts(scene, expected, actual)
     cats = np.zeros(W * H, np.uint8)
     stats = shading.statistics(expected, actual, facts.diff)

@@ -117,6 +117,11 @@ class Draw:
     normals: tuple[Vec3, ...] | None = field(Optional(ListOf(DIRECTION)), None, "one per vertex")
 
     def __post_init__(self):
+        # scenes built in Python may use GL's short forms too: (x, y) -> (x, y, 0, 1), RGB -> RGBA
+        for name, spec in (("positions", POSITION), ("colors", COLOR)):
+            values = getattr(self, name)
+            if values is not None and any(len(v) != 4 for v in values):
+                object.__setattr__(self, name, tuple(spec.parse(v, f"{name}[{i}]") for i, v in enumerate(values)))
         n = len(self.positions)
         for name in ("colors", "normals"):
             values = getattr(self, name)
