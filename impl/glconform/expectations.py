@@ -98,4 +98,4 @@ def update_from_results(directory: Path, results, previous: dict[str, Expectatio
         if r.verdict in (FAIL, ERROR):
             entry[r.scene_id] = r.message
     return [write_expectations(directory, name, found, previous.get(name) or load_expectations(directory, name))
-            for name, found in failures.items()]
+            for name, found in failures.items() if found or expectations_path(directory, name).is_file()]
