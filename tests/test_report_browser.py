@@ -210,7 +210,9 @@ def test_keys_step_through_failures(browser, report):
     body.send_keys("+")
     body.send_keys("n")
     WebDriverWait(browser, 5).until(lambda d: d.execute_script("return location.hash") == "#r=3")
-    assert browser.find_element(By.CSS_SELECTOR, "#panel-title .scene-id").text == EVIL_ID
+    # the panel's title is rebuilt when the scene's data arrives: read it in the page, where it cannot go stale
+    WebDriverWait(browser, 5).until(lambda d: d.execute_script(
+        "var t = document.querySelector('#panel-title .scene-id'); return t && t.textContent;") == EVIL_ID)
     body.send_keys("p")
     WebDriverWait(browser, 5).until(lambda d: d.execute_script("return location.hash") == "#r=4")
     body.send_keys("\ue00c")  # Escape
