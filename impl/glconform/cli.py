@@ -127,7 +127,7 @@ def _cmd_run(args) -> int:
     print(f"{len(summary.results)} results, {len(new)} new failure(s) (not in conformance/expectations/)")
     for r in new[:20]:
         print(f"  new failure: {r.backend} {r.scene_id}: {r.message}")
-    print(f"report: {index}")
+    print(f"report: {Path(index).resolve()}")
     return 1 if new else 0
 
 
