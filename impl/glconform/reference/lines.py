@@ -82,21 +82,24 @@ def diamond_exit_fragments(a: np.ndarray, b: np.ndarray, subpixel_bits: int) -> 
 
     start_pix, start_in = _endpoint_diamond(a, s)
     end_pix, end_in = _endpoint_diamond(b, s)
-    # the diamond containing p_a is produced; it is either a column fragment already or precedes them
-    extra = np.flatnonzero(start_in)
-    seg = np.concatenate([extra, seg])
-    frag = np.concatenate([start_pix[extra], frag])
-    order = np.concatenate([np.full(len(extra), -1, np.int64), step])
-    keep = ~(end_in[seg] & np.all(frag == end_pix[seg], axis=1))
-    seg, frag, order = seg[keep], frag[keep], order[keep]
-    # drop the duplicate when the start diamond is also a column fragment
-    idx = np.lexsort((order, frag[:, 1], frag[:, 0], seg))
-    seg, frag, order = seg[idx], frag[idx], order[idx]
-    dup = np.zeros(len(seg), bool)
-    dup[1:] = (seg[1:] == seg[:-1]) & np.all(frag[1:] == frag[:-1], axis=1)
-    seg, frag, order = seg[~dup], frag[~dup], order[~dup]
-    idx = np.lexsort((order, seg))
-    return seg[idx], frag[idx]
+    # Column fragments come grouped by segment, in order from a to b. The diamond holding p_a lies in the first
+    # column or just before it, and the one holding p_b in the last column or just past it, so only the first and
+    # last column fragments can coincide with them: no sorting is needed.
+    first = np.cumsum(count) - count
+    has = count > 0
+    last = first + count - 1
+    same_start = np.zeros(n, bool)
+    same_start[has] = np.all(frag[first[has]] == start_pix[has], axis=1)
+    drop_last = np.zeros(n, bool)
+    drop_last[has] = end_in[has] & np.all(frag[last[has]] == end_pix[has], axis=1)
+    keep = np.ones(len(seg), bool)
+    keep[last[drop_last]] = False
+    # the start diamond is produced unless it is a column fragment already or is the end's diamond (half-open)
+    extra = start_in & ~same_start & ~(end_in & np.all(start_pix == end_pix, axis=1))
+    seg, frag = seg[keep], frag[keep]
+    kept = count - drop_last
+    at = (np.cumsum(kept) - kept)[extra]
+    return np.insert(seg, at, np.flatnonzero(extra)), np.insert(frag, at, start_pix[extra], axis=0)
 
 
 def wide_line_fragments(a: np.ndarray, b: np.ndarray, width: int, subpixel_bits: int
