@@ -77,7 +77,7 @@ def _cmd_compare(args) -> int:
 
 def _cmd_backends(args) -> int:
     from .backends.registry import format_listing, list_backends
-    listings = list_backends(describe=not args.no_probe)
+    listings = list_backends(describe=not args.no_probe, specs=args.backend)
     if args.json:
         print(json.dumps([item.to_dict() for item in listings], indent=2))
     else:
@@ -115,16 +115,19 @@ def _cmd_run(args) -> int:
     from .report import build_report
     index = build_report(run_dir)
     print(format_summary(summary))
+    for opened in summary.backends:
+        if opened.error:
+            print(f"backend {opened.name}: {opened.error}")
+    new = summary.new_failures
     if args.update_expectations:
         from .expectations import update_from_results
         previous = {b.name: b.expectations for b in summary.backends if b.expectations is not None}
         for path in update_from_results(Path(args.expectations), summary.results, previous):
             print(f"wrote {path}")
-    for opened in summary.backends:
-        if opened.error:
-            print(f"backend {opened.name}: {opened.error}")
-    new = summary.new_failures
-    print(f"{len(summary.results)} results, {len(new)} new failure(s) (not in conformance/expectations/)")
+        print(f"{len(summary.results)} results, {len(new)} new failure(s) recorded as known failures")
+        new = []
+    else:
+        print(f"{len(summary.results)} results, {len(new)} new failure(s) (not in {args.expectations}/)")
     for r in new[:20]:
         print(f"  new failure: {r.backend} {r.scene_id}: {r.message}")
     print(f"report: {Path(index).resolve()}")
@@ -183,6 +186,8 @@ def build_parser() -> argparse.ArgumentParser:
                                         "ones, reason and install command of the others")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("--no-probe", action="store_true", help="do not open the available backends (no GL strings)")
+    p.add_argument("--backend", action="append", default=[], metavar="SPEC",
+                   help="also describe exec:PATH [ARGS] or package.module:factory (repeatable)")
     p.set_defaults(func=_cmd_backends)
 
     p = sub.add_parser("report", help="build the HTML report of a run, or of what changed between two runs")

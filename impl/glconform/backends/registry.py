@@ -213,10 +213,13 @@ class BackendListing:
         return d
 
 
-def list_backends(describe: bool = True) -> list[BackendListing]:
-    """All known backends; with describe=True each available one is opened once for its GL strings and closed."""
+def list_backends(describe: bool = True, specs: Iterable[str] = ()) -> list[BackendListing]:
+    """All known backends, then the given specs (`exec:PATH ARGS`, `module:factory`); with describe=True each
+    available one is opened once for its GL strings (or describe output) and closed."""
     out = []
-    for entry in known_backends():
+    extra = [BackendEntry(spec, "exec" if spec.startswith("exec:") else "plugin", True,
+                          factory=functools.partial(open_backend, spec), summary=spec) for spec in specs]
+    for entry in known_backends() + extra:
         if not (describe and entry.available):
             out.append(BackendListing(entry))
             continue
