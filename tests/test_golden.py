@@ -1,7 +1,6 @@
 """Golden references: every committed golden is still reproduced bit for bit; bad goldens give clear errors."""
 
 import json
-import shutil
 
 import numpy as np
 import pytest

@@ -10,7 +10,7 @@ from glconform.expectations import (EXPECTED_FAILURE, NEW_FAILURE, UNEXPECTED_PA
                                     load_expectations, write_expectations)
 from glconform.golden import GoldenStore
 from glconform.reference import ReferenceBackend
-from glconform.run import OpenedBackend, RunWriter, evaluate, run_suite, suite_scenes
+from glconform.run import OpenedBackend, evaluate, run_suite, suite_scenes
 
 EXAMPLES = suite_scenes(["examples"])
 LINE = next(s for s in EXAMPLES if s.id == "examples/line")
@@ -116,3 +116,15 @@ def test_expectations_classify_and_round_trip(tmp_path):
     (folder / "bad.txt").write_text("two words here\n")
     with pytest.raises(ExpectationError, match=r"bad.txt:1: 'two words here'"):
         load_expectations(folder, "bad")
+
+
+def test_an_internal_failure_on_one_scene_is_an_error_result(monkeypatch):
+    import glconform.run as run
+
+    def broken(*args, **kwargs):
+        raise ZeroDivisionError("comparator bug")
+    monkeypatch.setattr(run, "compare", broken)
+    result = evaluate(LINE, opened(ReferenceBackend()), None, None)
+    assert result.verdict == "error"
+    assert "glconform failed on this scene: ZeroDivisionError: comparator bug" in result.message
+    assert "Traceback" in result.error

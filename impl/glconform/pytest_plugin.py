@@ -9,7 +9,6 @@ pytest-xdist: each worker appends its results to a part file; the controller mer
 from __future__ import annotations
 
 import json
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 

@@ -19,9 +19,9 @@ from typing import Callable, Iterable
 
 import numpy as np
 
-from .backends.base import Backend, BackendError, BackendInfo, BackendUnavailable, check_image, missing_features
+from .backends.base import Backend, BackendError, BackendInfo, check_image, missing_features
 from .compare import compare, default_tolerance
-from .compare.verdict import CATEGORIES, ERROR, FAIL, PASS, PASS_ALLOWED, SKIP, SceneResult, Tolerance
+from .compare.verdict import ERROR, FAIL, PASS, PASS_ALLOWED, SKIP, SceneResult, Tolerance
 from .expectations import NEW_FAILURE, Expectations, load_expectations
 from .golden import GoldenError, GoldenStore, expected_image
 from .imagefile import write_image
@@ -61,9 +61,7 @@ def open_backends(names: Iterable[str], expectations_dir: Path | None = None) ->
             backend = open_backend(name)
             info = backend.describe()
             opened.append(OpenedBackend(info.name or name, backend, info))
-        except (BackendUnavailable, BackendError, OSError) as e:
-            opened.append(OpenedBackend(name, None, None, f"{type(e).__name__}: {e}"))
-        except Exception as e:  # a third-party factory may raise anything; it must not stop the run
+        except Exception as e:  # unavailable, a driver failing to start, or any error of a third-party factory
             opened.append(OpenedBackend(name, None, None, f"{type(e).__name__}: {e}"))
         if expectations_dir is not None:
             opened[-1].expectations = load_expectations(expectations_dir, opened[-1].name)
@@ -156,11 +154,14 @@ def evaluate(scene: Scene, opened: OpenedBackend, store: GoldenStore | None, wri
                 result.counts = dict(v.counts)
                 result.worst = dataclasses.asdict(v.worst) if v.worst else None
                 result.tolerance = v.tolerance.to_dict()
-                result.findings = [{"category": f.category, "rule": f.rule, "message": f.message,
-                                    "pixels": [list(p) for p in f.pixels]} for f in v.findings]
+                result.findings = [{k.name: getattr(f, k.name) for k in dataclasses.fields(f)} for f in v.findings]
                 result.stats = dict(v.stats)
     except GoldenError as e:
         result.verdict, result.message, result.error = ERROR, f"error: {e}", str(e)
+    except Exception as e:  # a comparator bug on one scene is reported with that scene, and the run goes on
+        import traceback
+        result.verdict, result.message = ERROR, f"error: glconform failed on this scene: {type(e).__name__}: {e}"
+        result.error = traceback.format_exc()
     if opened.expectations is not None:
         result.expectation = opened.expectations.classify(scene.id, result.verdict)
     if writer is not None:
