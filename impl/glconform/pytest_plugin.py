@@ -41,6 +41,11 @@ def pytest_configure(config):
     for name, doc in FAMILY_MARKERS.items():
         config.addinivalue_line("markers", f"{name}: glconform {doc} scenes")
     config.addinivalue_line("markers", "conformance: a glconform conformance case")
+    report = config.getoption("--report", default=None)
+    if report and not hasattr(config, "workerinput"):
+        # before any xdist worker starts: parts left by an earlier run with more workers must not be merged
+        for part in (Path(report) / "parts").glob("*.jsonl"):
+            part.unlink()
 
 
 def _project_dir(config) -> Path:
