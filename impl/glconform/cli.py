@@ -239,6 +239,9 @@ def main(argv: list[str] | None = None) -> int:
     except (BackendError, BackendUnavailable) as e:
         print(f"glconform: {e}", file=sys.stderr)
         return 3
+    except BrokenPipeError:  # output piped into head and the like
+        sys.stderr.close()
+        return 0
 
 
 if __name__ == "__main__":

@@ -103,7 +103,9 @@ def _message(verdict: str, counts: dict[str, int], rules: list[str], worst: Pixe
     if worst is None:
         body = "identical"
     elif not parts:
-        body = f"within tolerance (max difference {worst.difference} <= {tolerance.shading_lsb} LSB on " \
+        extra = int(allowance[worst.y * width + worst.x]) if allowance is not None else 0
+        gate = f"{tolerance.shading_lsb}" + (f" + {extra} (line gradient)" if extra else "")
+        body = f"within tolerance (max difference {worst.difference} <= {gate} LSB on " \
                f"{int(stats.get('differing_pixels', 0))} px)"
     else:
         body = ", ".join(parts)
