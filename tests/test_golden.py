@@ -5,7 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from glconform.golden import GOLDEN_BITS, GoldenError, GoldenStore, default_references_dir, golden_path
+from glconform.golden import (GOLDEN_BITS, GOLDEN_TIE_RULES, GoldenError, GoldenStore, default_references_dir,
+                              golden_key, golden_path)
 from glconform.imagefile import read_image
 from glconform.reference import render
 from glconform.run import suite_scenes
@@ -19,10 +20,11 @@ def test_every_suite_scene_has_fresh_goldens_reproduced_bit_for_bit():
     assert len(scenes) >= 600
     mismatched = []
     for bits in GOLDEN_BITS:
-        for scene in scenes:
-            golden = store.load(scene, bits)  # raises on missing, stale or unreadable
-            if not np.array_equal(golden, render(scene, bits)):
-                mismatched.append(f"{scene.id} @ {bits} bits")
+        for rule in GOLDEN_TIE_RULES:
+            for scene in scenes:
+                golden = store.load(scene, bits, rule)  # raises on missing, stale or unreadable
+                if not np.array_equal(golden, render(scene, bits, rule)):
+                    mismatched.append(f"{scene.id} @ {bits} bits, {rule}")
     assert not mismatched, f"{len(mismatched)} goldens differ, e.g. {mismatched[:5]}"
 
 
@@ -31,16 +33,18 @@ def test_manifest_lists_every_golden_with_its_hash():
     scenes = suite_scenes()
     from glconform.scene import scene_hash
     for bits in GOLDEN_BITS:
-        entries = manifest["references"][str(bits)]
-        for scene in scenes[::37]:
-            assert entries[scene.id]["scene_hash"] == scene_hash(scene)
+        for rule in GOLDEN_TIE_RULES:
+            entries = manifest["references"][golden_key(bits, rule)]
+            for scene in scenes[::37]:
+                assert entries[scene.id]["scene_hash"] == scene_hash(scene)
+                assert (REFERENCES / entries[scene.id]["file"]) == golden_path(REFERENCES, scene.id, bits, rule)
 
 
 @pytest.fixture
 def one_scene_store(tmp_path):
     scene = suite_scenes(["examples"])[0]
     store = GoldenStore(tmp_path / "refs")
-    store.update([scene], "missing", bits_list=(8,))
+    store.update([scene], "missing", bits_list=(8,), tie_rules=("top-left",))
     return store, scene
 
 
@@ -80,13 +84,27 @@ def test_corrupt_golden_is_reported(one_scene_store):
     assert str(path) in str(e.value)
     assert store.status(scene, 8) == "changed"
     # update --changed repairs it; --missing would have kept it
-    assert store.update([scene], "missing", bits_list=(8,)) == {"written": 0, "kept": 1}
-    assert store.update([scene], "changed", bits_list=(8,)) == {"written": 1, "kept": 0}
+    assert store.update([scene], "missing", bits_list=(8,), tie_rules=("top-left",)) == {"written": 0, "kept": 1}
+    assert store.update([scene], "changed", bits_list=(8,), tie_rules=("top-left",)) == {"written": 1, "kept": 0}
     assert np.array_equal(store.load(scene, 8), render(scene, 8))
 
 
 def test_update_all_rewrites_everything(one_scene_store, tmp_path):
     store, scene = one_scene_store
-    assert store.update([scene], "all", bits_list=(8,))["written"] == 1
+    assert store.update([scene], "all", bits_list=(8,), tie_rules=("top-left",))["written"] == 1
     with pytest.raises(ValueError, match="allowed values: missing, changed, all"):
         store.update([scene], "some")
+
+
+def test_tie_rules_have_their_own_goldens(one_scene_store):
+    store, _ = one_scene_store
+    fan = next(s for s in suite_scenes(["examples"]) if s.id == "examples/watertight-fan")
+    store.update([fan], "missing", bits_list=(8,))
+    top = store.load(fan, 8, "top-left")
+    bottom = store.load(fan, 8, "bottom-left")
+    assert golden_path(store.root, fan.id, 8, "bottom-left").parent.parent.name == "8bit-bottom-left"
+    # each rule keeps the fan watertight (one hit, 16, per covered centre) and the sets are what each rule draws
+    assert top[:, :, 0].max() == bottom[:, :, 0].max() == 16
+    assert np.array_equal(bottom, render(fan, 8, "bottom-left")) and np.array_equal(top, render(fan, 8))
+    _, meta = read_image(golden_path(store.root, fan.id, 8, "bottom-left"))
+    assert meta["glconform:tie_rule"] == "bottom-left"

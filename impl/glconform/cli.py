@@ -38,6 +38,7 @@ def _cmd_compare(args) -> int:
     from .imagefile import write_image
     from .reference import render
     from .report.images import CATEGORY_COLOURS
+    from .run import OpenedBackend, detect_tie_rule, reference_bits
     from .scene import load_scene
     scene = load_scene(args.scene)
     overrides = _tolerance_overrides(args)
@@ -51,20 +52,23 @@ def _cmd_compare(args) -> int:
     backend = open_backend(args.backend)
     try:
         info = backend.describe()
-        bits = info.subpixel_bits if info.subpixel_bits >= 4 else 8  # classic backends report 0: no grid
+        bits = reference_bits(info)
+        rule = detect_tie_rule(OpenedBackend(info.name, backend, info))
         actual = check_image(backend.render(scene), scene, backend.name)
     finally:
         backend.close()
-    result = compare(scene, render(scene, bits), actual, tolerance, bits)
+    result = compare(scene, render(scene, bits, rule), actual, tolerance, bits)
     v = result.verdict
     if args.out_map:
         palette = np.array([CATEGORY_COLOURS[name] for name in CATEGORIES], np.uint8)
         write_image(args.out_map, palette[result.category_map])
     if args.json:
-        print(json.dumps({"scene": scene.id, "backend": info.name, "subpixel_bits": bits, **v.to_dict()},
+        print(json.dumps({"scene": scene.id, "backend": info.name, "subpixel_bits": bits, "tie_rule": rule,
+                          **v.to_dict()},
                          indent=2, default=list))
         return 0 if v.verdict != "fail" else 1
-    print(f"{scene.id} ({scene.width}x{scene.height}) on {info.name}: reference at {bits} subpixel bits")
+    print(f"{scene.id} ({scene.width}x{scene.height}) on {info.name}: reference at {bits} subpixel bits, "
+          f"fill convention {rule}")
     print(v.message)
     for f in v.findings:
         print(f"  [{f.category}] {f.message}")

@@ -1,5 +1,7 @@
 """Golden reference images: the reference's output for every suite scene, cached in references/ and keyed by
-subpixel bits, with a manifest and PNG metadata (scene hash, generator version, subpixel bits, tie rule)."""
+subpixel bits and tie rule, with a manifest and PNG metadata (scene hash, generator version, subpixel bits, tie
+rule). Both tie rules are kept because GL mandates none: a run compares each backend with the reference drawn by the
+fill convention that backend was found to use (glconform.convention)."""
 
 from __future__ import annotations
 
@@ -13,10 +15,12 @@ import numpy as np
 from . import __version__
 from .imagefile import ImageFileError, read_image, write_image
 from .reference import render
+from .reference.triangles import TIE_RULES
 from .scene import Scene, scene_hash
 
 GOLDEN_BITS = (4, 8)  # Mesa's drivers here snap to 4 (softpipe) and 8 (llvmpipe) bits
-TIE_RULE = "top-left"
+TIE_RULE = "top-left"  # the default fill convention
+GOLDEN_TIE_RULES = TIE_RULES
 MANIFEST = "manifest.json"
 UPDATE_MODES = ("missing", "changed", "all")
 _UNSAFE = re.compile(r"[^A-Za-z0-9._/-]")
@@ -32,20 +36,25 @@ def default_references_dir() -> Path:
     return here if here.is_dir() else Path.cwd() / "references"
 
 
-def golden_path(root: Path, scene_id: str, bits: int) -> Path:
+def golden_key(bits: int, tie_rule: str = TIE_RULE) -> str:
+    """The folder (and manifest key) of one set: "8bit" for the default rule, "8bit-bottom-left" otherwise."""
+    return f"{bits}bit" if tie_rule == TIE_RULE else f"{bits}bit-{tie_rule}"
+
+
+def golden_path(root: Path, scene_id: str, bits: int, tie_rule: str = TIE_RULE) -> Path:
     safe = _UNSAFE.sub("_", scene_id).replace("..", "_")
-    return root / f"{bits}bit" / f"{safe}.png"
+    return root / golden_key(bits, tie_rule) / f"{safe}.png"
 
 
 @dataclass
 class GoldenStore:
     root: Path
 
-    def load(self, scene: Scene, bits: int) -> np.ndarray:
+    def load(self, scene: Scene, bits: int, tie_rule: str = TIE_RULE) -> np.ndarray:
         """The golden image of a scene, checked against the scene's current hash."""
-        path = golden_path(self.root, scene.id, bits)
+        path = golden_path(self.root, scene.id, bits, tie_rule)
         if not path.is_file():
-            raise GoldenError(f"{path}: golden reference missing for {scene.id} ({bits} subpixel bits); "
+            raise GoldenError(f"{path}: golden reference missing for {scene.id} ({bits} subpixel bits, {tie_rule}); "
                               f"run: glconform references update --missing")
         try:
             image, meta = read_image(path)
@@ -61,39 +70,41 @@ class GoldenStore:
                               f"{scene.width}x{scene.height}; run: glconform references update --changed")
         return image
 
-    def write(self, scene: Scene, bits: int, image: np.ndarray) -> Path:
-        path = golden_path(self.root, scene.id, bits)
+    def write(self, scene: Scene, bits: int, image: np.ndarray, tie_rule: str = TIE_RULE) -> Path:
+        path = golden_path(self.root, scene.id, bits, tie_rule)
         write_image(path, image, {"glconform:scene_id": scene.id, "glconform:scene_hash": scene_hash(scene),
                                   "glconform:generator": f"glconform {__version__}",
-                                  "glconform:subpixel_bits": str(bits), "glconform:tie_rule": TIE_RULE})
+                                  "glconform:subpixel_bits": str(bits), "glconform:tie_rule": tie_rule})
         return path
 
-    def status(self, scene: Scene, bits: int) -> str:
+    def status(self, scene: Scene, bits: int, tie_rule: str = TIE_RULE) -> str:
         """'ok', 'missing' or 'changed' (stale, unreadable or no longer what the reference renders)."""
         try:
-            image = self.load(scene, bits)
+            image = self.load(scene, bits, tie_rule)
         except GoldenError as e:
             return "missing" if "missing" in str(e) else "changed"
-        return "ok" if np.array_equal(image, render(scene, bits, TIE_RULE)) else "changed"
+        return "ok" if np.array_equal(image, render(scene, bits, tie_rule)) else "changed"
 
-    def update(self, scenes: list[Scene], mode: str = "missing", bits_list=GOLDEN_BITS) -> dict[str, int]:
+    def update(self, scenes: list[Scene], mode: str = "missing", bits_list=GOLDEN_BITS,
+               tie_rules=GOLDEN_TIE_RULES) -> dict[str, int]:
         """Write goldens: `missing` only absent ones, `changed` also stale or differing ones, `all` every one."""
         if mode not in UPDATE_MODES:
             raise ValueError(f"mode {mode!r}; allowed values: {', '.join(UPDATE_MODES)}")
         counts = {"written": 0, "kept": 0}
         manifest = self.read_manifest()
         for bits in bits_list:
-            entries = manifest.setdefault(str(bits), {})
-            for scene in scenes:
-                path = golden_path(self.root, scene.id, bits)
-                needed = (mode == "all" or not path.is_file()
-                          or (mode == "changed" and self.status(scene, bits) != "ok"))
-                if needed:
-                    self.write(scene, bits, render(scene, bits, TIE_RULE))
-                    counts["written"] += 1
-                else:
-                    counts["kept"] += 1
-                entries[scene.id] = {"file": str(path.relative_to(self.root)), "scene_hash": scene_hash(scene)}
+            for rule in tie_rules:
+                entries = manifest.setdefault(golden_key(bits, rule), {})
+                for scene in scenes:
+                    path = golden_path(self.root, scene.id, bits, rule)
+                    needed = (mode == "all" or not path.is_file()
+                              or (mode == "changed" and self.status(scene, bits, rule) != "ok"))
+                    if needed:
+                        self.write(scene, bits, render(scene, bits, rule), rule)
+                        counts["written"] += 1
+                    else:
+                        counts["kept"] += 1
+                    entries[scene.id] = {"file": str(path.relative_to(self.root)), "scene_hash": scene_hash(scene)}
         self.write_manifest(manifest)
         return counts
 
@@ -109,13 +120,14 @@ class GoldenStore:
 
     def write_manifest(self, entries: dict) -> None:
         self.root.mkdir(parents=True, exist_ok=True)
-        data = {"generator": f"glconform {__version__}", "tie_rule": TIE_RULE,
-                "references": {bits: dict(sorted(e.items())) for bits, e in sorted(entries.items())}}
+        data = {"generator": f"glconform {__version__}",
+                "references": {key: dict(sorted(e.items())) for key, e in sorted(entries.items())}}
         (self.root / MANIFEST).write_text(json.dumps(data, indent=1) + "\n")
 
 
-def expected_image(scene: Scene, bits: int, store: GoldenStore | None) -> np.ndarray:
-    """The reference image for a backend snapping to `bits`: the golden when bits has goldens, else rendered now."""
-    if store is not None and bits in GOLDEN_BITS:
-        return store.load(scene, bits)
-    return render(scene, bits, TIE_RULE)
+def expected_image(scene: Scene, bits: int, store: GoldenStore | None, tie_rule: str = TIE_RULE) -> np.ndarray:
+    """The reference image for a backend snapping to `bits` with `tie_rule`: the golden when that set exists,
+    else rendered now."""
+    if store is not None and bits in GOLDEN_BITS and tie_rule in GOLDEN_TIE_RULES:
+        return store.load(scene, bits, tie_rule)
+    return render(scene, bits, tie_rule)

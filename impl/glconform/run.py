@@ -23,7 +23,8 @@ from .backends.base import Backend, BackendError, BackendInfo, check_image, miss
 from .compare import compare, default_tolerance
 from .compare.verdict import ERROR, FAIL, PASS, PASS_ALLOWED, SKIP, SceneResult, Tolerance
 from .expectations import NEW_FAILURE, Expectations, load_expectations
-from .golden import GoldenError, GoldenStore, expected_image
+from .convention import probe_scene, tie_rule_of
+from .golden import TIE_RULE, GoldenError, GoldenStore, expected_image
 from .imagefile import write_image
 from .scene import Scene, scene_hash, scene_to_dict
 
@@ -51,6 +52,20 @@ class OpenedBackend:
     info: BackendInfo | None
     error: str = ""
     expectations: Expectations | None = None
+    tie_rule: str = TIE_RULE  # the fill convention its reference images are drawn with
+
+
+def detect_tie_rule(opened: OpenedBackend) -> str:
+    """Render the fill-convention probe on the backend; its convention if it is one the reference knows, else the
+    default (a backend that cannot draw the probe is judged against the default; its scenes will say why)."""
+    if opened.backend is None or "triangles" not in opened.info.features:
+        return TIE_RULE
+    probe = probe_scene()
+    try:
+        image = check_image(opened.backend.render(probe), probe, opened.name)
+    except Exception:
+        return TIE_RULE
+    return tie_rule_of(image, reference_bits(opened.info)) or TIE_RULE
 
 
 def open_backends(names: Iterable[str], expectations_dir: Path | None = None) -> list[OpenedBackend]:
@@ -61,6 +76,10 @@ def open_backends(names: Iterable[str], expectations_dir: Path | None = None) ->
             backend = open_backend(name)
             info = backend.describe()
             opened.append(OpenedBackend(info.name or name, backend, info))
+            rule = opened[-1].tie_rule = detect_tie_rule(opened[-1])
+            # the report shows backend notes: say which convention the backend was found to use
+            opened[-1].info = dataclasses.replace(
+                info, notes="; ".join(filter(None, [info.notes, f"fill convention: {rule}"])))
         except Exception as e:  # unavailable, a driver failing to start, or any error of a third-party factory
             opened.append(OpenedBackend(name, None, None, f"{type(e).__name__}: {e}"))
         if expectations_dir is not None:
@@ -137,7 +156,8 @@ def evaluate(scene: Scene, opened: OpenedBackend, store: GoldenStore | None, wri
             result.message = f"skip: {opened.name} lacks {', '.join(missing)}"
         else:
             bits = reference_bits(opened.info)
-            expected = expected_image(scene, bits, store)
+            expected = expected_image(scene, bits, store, opened.tie_rule)
+            result.tie_rule = opened.tie_rule
             try:
                 actual = check_image(opened.backend.render(scene), scene, opened.name)
             except BackendError as e:
@@ -245,7 +265,7 @@ def _run_backend(name: str, scenes: list[Scene], hashes: list[str], run_dir: Pat
                 opened.backend.close()
             except Exception:
                 pass
-    return OpenedBackend(opened.name, None, opened.info, opened.error, opened.expectations), results
+    return OpenedBackend(opened.name, None, opened.info, opened.error, opened.expectations, opened.tie_rule), results
 
 
 def _pool_task(args):

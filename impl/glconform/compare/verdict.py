@@ -102,6 +102,7 @@ class SceneResult:
     images: dict[str, str] = field(default_factory=dict)  # expected, actual, difference, categories: paths
     error: str = ""            # the backend's error output, for `error` verdicts
     expectation: str = ""      # "", "new failure", "expected failure", "unexpected pass"
+    tie_rule: str = ""         # the fill convention of the reference images it was compared with
     duration_s: float = 0.0
 
     def to_dict(self) -> dict:
