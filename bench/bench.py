@@ -121,6 +121,16 @@ def main() -> int:
         t, _ = timed(lambda: compare(scene, expected, actual, tol, bits), 1)
         row(f"{kind}, 3% differ, FLIP", f"{1024 * 1024 / t / 1e6:.1f}")
     print("(bench/bench_compare.py: more comparator cases, e.g. edge walking and Phong vs Blinn)")
+    if llvm:
+        # the comparator as runs use it: every suite scene, reference vs llvmpipe's own image
+        from glconform.run import OpenedBackend, detect_tie_rule
+        rule = detect_tie_rule(OpenedBackend(llvm.name, llvm, llvm.describe()))
+        pairs = [(s, render(s, bits, rule), llvm.render(s)) for s in fixed]
+        pixels = sum(s.width * s.height for s in fixed)
+        differing = sum(not np.array_equal(e, a) for _, e, a in pairs)
+        t, _ = timed(lambda: [compare(s, e, a, default_tolerance(s), bits) for s, e, a in pairs])
+        row(f"suite vs llvmpipe ({differing}/{len(pairs)} differ)", f"{pixels / t / 1e6:.1f}",
+            f"{t / len(pairs) * 1e3:.2f} ms/scene")
 
     if llvm:
         llvm.close()
