@@ -128,3 +128,22 @@ def test_an_internal_failure_on_one_scene_is_an_error_result(monkeypatch):
     assert result.verdict == "error"
     assert "glconform failed on this scene: ZeroDivisionError: comparator bug" in result.message
     assert "Traceback" in result.error
+
+
+def test_each_fill_convention_gets_its_own_reference_image(tmp_path):
+    from glconform.imagefile import read_image
+    from glconform.reference import render
+    from glconform.run import RunWriter, detect_tie_rule
+    fan = next(s for s in EXAMPLES if s.id == "examples/watertight-fan")
+    writer = RunWriter(tmp_path)
+    results = {}
+    for rule in ("top-left", "bottom-left"):
+        backend = ReferenceBackend(tie_rule=rule)
+        o = opened(backend)
+        o.tie_rule = detect_tie_rule(o)
+        assert o.tie_rule == rule
+        results[rule] = evaluate(fan, o, None, writer)
+        assert results[rule].verdict == "pass" and results[rule].tie_rule == rule
+        image, _ = read_image(tmp_path / results[rule].images["expected"])
+        assert np.array_equal(image, render(fan, 8, rule))
+    assert results["top-left"].images["expected"] != results["bottom-left"].images["expected"]

@@ -22,9 +22,9 @@ import numpy as np
 from .backends.base import Backend, BackendError, BackendInfo, check_image, missing_features
 from .compare import compare, default_tolerance
 from .compare.verdict import ERROR, FAIL, PASS, PASS_ALLOWED, SKIP, SceneResult, Tolerance
-from .expectations import NEW_FAILURE, Expectations, load_expectations
 from .convention import probe_scene, tie_rule_of
-from .golden import TIE_RULE, GoldenError, GoldenStore, expected_image
+from .expectations import NEW_FAILURE, Expectations, load_expectations
+from .golden import TIE_RULE, GoldenError, GoldenStore, expected_image, golden_key
 from .imagefile import write_image
 from .scene import Scene, scene_hash, scene_to_dict
 
@@ -94,22 +94,24 @@ def default_backend_names() -> list[str]:
 
 
 class RunWriter:
-    """Writes one run directory: images/, results.json (all results) and results.jsonl (appended as they come)."""
+    """Writes one run directory: images/ (the reference images once per scene, subpixel bits and tie rule; each
+    backend's image, and where they differ the difference and category maps) and results.json."""
 
     def __init__(self, run_dir: Path):
         self.run_dir = Path(run_dir)
         self.run_dir.mkdir(parents=True, exist_ok=True)
-        self._expected_written: set[tuple[str, int]] = set()
+        self._expected_written: set[tuple[str, str]] = set()
 
-    def write_images(self, result: SceneResult, scene: Scene, bits: int, expected: np.ndarray | None,
+    def write_images(self, result: SceneResult, scene: Scene, bits: int, tie_rule: str, expected: np.ndarray | None,
                      actual: np.ndarray | None, categories: np.ndarray | None) -> None:
         base = Path("images")
         scene_dir = safe_name(scene.id)
         if expected is not None:
-            rel = base / "expected" / f"{bits}bit" / f"{scene_dir}.png"
-            if (scene.id, bits) not in self._expected_written:
+            key = golden_key(bits, tie_rule)
+            rel = base / "expected" / key / f"{scene_dir}.png"
+            if (scene.id, key) not in self._expected_written:
                 write_image(self.run_dir / rel, expected)
-                self._expected_written.add((scene.id, bits))
+                self._expected_written.add((scene.id, key))
             result.images["expected"] = str(rel)
         if actual is None:
             return
@@ -185,7 +187,7 @@ def evaluate(scene: Scene, opened: OpenedBackend, store: GoldenStore | None, wri
     if opened.expectations is not None:
         result.expectation = opened.expectations.classify(scene.id, result.verdict)
     if writer is not None:
-        writer.write_images(result, scene, bits, expected, actual, categories)
+        writer.write_images(result, scene, bits, opened.tie_rule, expected, actual, categories)
     result.duration_s = round(time.perf_counter() - start, 4)
     return result
 
