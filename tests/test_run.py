@@ -147,3 +147,19 @@ def test_each_fill_convention_gets_its_own_reference_image(tmp_path):
         image, _ = read_image(tmp_path / results[rule].images["expected"])
         assert np.array_equal(image, render(fan, 8, rule))
     assert results["top-left"].images["expected"] != results["bottom-left"].images["expected"]
+
+
+def test_scene_timeout_reaches_the_backend(tmp_path):
+    import sys
+    import time as clock
+    program = tmp_path / "slow.py"
+    describe = json.dumps({"protocol": 1, "name": "slow", "subpixel_bits": 8, "features": ["lines"],
+                           "serve": False})
+    program.write_text("import sys, time\n"
+                       f"if '--describe' in sys.argv:\n    print({describe!r})\n    sys.exit(0)\n"
+                       "time.sleep(30)\n")
+    start = clock.perf_counter()
+    summary = run_suite([LINE], [f"exec:{sys.executable} {program}"], tmp_path / "run", timeout=0.5)
+    (result,) = summary.results
+    assert result.verdict == "error" and "0.5" in result.message
+    assert clock.perf_counter() - start < 10

@@ -115,7 +115,7 @@ def _cmd_run(args) -> int:
     run_dir = Path(args.out) / (args.run_id or new_run_id())
     progress = Progress(len(scenes) * len(names))
     summary = run_suite(scenes, names, run_dir, Path(args.references), Path(args.expectations),
-                        _tolerance_overrides(args), progress.step, jobs=args.jobs)
+                        _tolerance_overrides(args), progress.step, jobs=args.jobs, timeout=args.timeout)
     from .report import build_report
     index = build_report(run_dir)
     print(format_summary(summary))
@@ -208,6 +208,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--references", default="references", help="golden references (default: references)")
     p.add_argument("--expectations", default="conformance/expectations",
                    help="known-failure files (default: conformance/expectations)")
+    p.add_argument("--timeout", type=float, default=None, metavar="SECONDS",
+                   help="how long one scene may take on a backend before it is an error (default: 120 GL, 30 exec)")
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
                    help="backends checked side by side in worker processes (default: the number of cores)")
     p.add_argument("--update-expectations", action="store_true",

@@ -30,6 +30,8 @@ def pytest_addoption(parser):
     group.addoption("--expectations", default=None, metavar="DIR",
                     help="known-failure files (default: conformance/expectations/)")
     group.addoption("--update-references", action="store_true", help="rewrite changed or missing goldens first")
+    group.addoption("--scene-timeout", type=float, default=None, metavar="SECONDS",
+                    help="how long one scene may take on a backend before it is an error")
     group.addoption("--update-expectations", action="store_true",
                     help="write each backend's expectations file from this run's failures")
     for name, kind in TOLERANCE_OPTIONS.items():
@@ -103,7 +105,8 @@ class ConformanceSession:
     def backend(self, name: str):
         if name not in self.opened:
             from .run import open_backends
-            opened = self.opened[name] = open_backends([name], self.expectations_dir)[0]
+            timeout = self.config.getoption("--scene-timeout")
+            opened = self.opened[name] = open_backends([name], self.expectations_dir, timeout)[0]
             self._append({"backend": opened.info.to_dict() if opened.info else None, "name": opened.name,
                           "error": opened.error})
         return self.opened[name]

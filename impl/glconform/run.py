@@ -68,12 +68,14 @@ def detect_tie_rule(opened: OpenedBackend) -> str:
     return tie_rule_of(image, reference_bits(opened.info)) or TIE_RULE
 
 
-def open_backends(names: Iterable[str], expectations_dir: Path | None = None) -> list[OpenedBackend]:
+def open_backends(names: Iterable[str], expectations_dir: Path | None = None,
+                  timeout: float | None = None) -> list[OpenedBackend]:
+    """Open each backend (timeout: seconds one scene may take; None: the backend's default)."""
     from .backends.registry import open_backend
     opened = []
     for name in names:
         try:
-            backend = open_backend(name)
+            backend = open_backend(name, timeout=timeout)
             info = backend.describe()
             opened.append(OpenedBackend(info.name or name, backend, info))
             rule = opened[-1].tie_rule = detect_tie_rule(opened[-1])
@@ -249,12 +251,12 @@ class Progress:
 
 
 def _run_backend(name: str, scenes: list[Scene], hashes: list[str], run_dir: Path, references: Path | None,
-                 expectations_dir: Path | None, tolerance_overrides: dict | None,
+                 expectations_dir: Path | None, tolerance_overrides: dict | None, timeout: float | None,
                  progress=None) -> tuple[OpenedBackend, list[SceneResult]]:
     """Every scene on one backend, in this process (the unit of work of a run's worker processes)."""
     writer = RunWriter(run_dir)
     store = GoldenStore(references) if references is not None else None
-    opened = open_backends([name], expectations_dir)[0]
+    opened = open_backends([name], expectations_dir, timeout)[0]
     results = []
     try:
         for scene, content_hash in zip(scenes, hashes):
@@ -277,7 +279,8 @@ def _pool_task(args):
 
 def run_suite(scenes: list[Scene], backend_names: list[str], run_dir: Path, references: Path | None = None,
               expectations_dir: Path | None = None, tolerance_overrides: dict | None = None,
-              progress: Callable[[str], None] | None = None, jobs: int = 1) -> RunSummary:
+              progress: Callable[[str], None] | None = None, jobs: int = 1,
+              timeout: float | None = None) -> RunSummary:
     """Run every scene on every backend; write images and results.json into run_dir.
 
     With jobs > 1, backends run side by side in spawned worker processes (one backend per task), so the
@@ -288,7 +291,7 @@ def run_suite(scenes: list[Scene], backend_names: list[str], run_dir: Path, refe
     if jobs <= 1 or len(backend_names) <= 1:
         for name in backend_names:
             outcomes[name] = _run_backend(name, scenes, hashes, run_dir, references, expectations_dir,
-                                          tolerance_overrides, progress)
+                                          tolerance_overrides, timeout, progress)
     else:
         import multiprocessing as mp
         import threading
@@ -305,8 +308,8 @@ def run_suite(scenes: list[Scene], backend_names: list[str], run_dir: Path, refe
             thread = threading.Thread(target=relay, daemon=True)
             thread.start()
             with ProcessPoolExecutor(min(jobs, len(backend_names)), mp_context=ctx) as pool:
-                tasks = [(n, scenes, hashes, run_dir, references, expectations_dir, tolerance_overrides, queue)
-                         for n in backend_names]
+                tasks = [(n, scenes, hashes, run_dir, references, expectations_dir, tolerance_overrides, timeout,
+                          queue) for n in backend_names]
                 for name, outcome in zip(backend_names, pool.map(_pool_task, tasks)):
                     outcomes[name] = outcome
             queue.put(None)
