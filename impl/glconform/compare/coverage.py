@@ -21,7 +21,7 @@ from ..reference.framebuffer import to_unorm8
 from ..reference.geometry import AttributeLayout, Primitives
 from ..scene import Scene
 from .pixels import PixelFacts, hit_counts
-from .proximity import near_mask, segment_neighbourhood
+from .proximity import Occupancy, near_mask, segment_neighbourhood
 from .verdict import Finding
 
 BOUNDARY_ZONE_PX = 1.0
@@ -87,10 +87,12 @@ def _neighbours(pids: np.ndarray, facts: PixelFacts, tris: Primitives, colours: 
     W, H = facts.width, facts.height
     n = len(tris.order)
     p0, p1, owner = triangle_edges(tris)
-    seg, x, y, _ = segment_neighbourhood(p0, p1, NEIGHBOUR_PX, W, H)
-    pid = y * W + x
     want = np.zeros(W * H, bool)
     want[pids] = True
+    near = np.flatnonzero(Occupancy(want, W, H).touched(p0, p1, NEIGHBOUR_PX))
+    seg, x, y, _ = segment_neighbourhood(p0[near], p1[near], NEIGHBOUR_PX, W, H)
+    seg = near[seg]
+    pid = y * W + x
     keep = want[pid]
     pairs = np.unique(pid[keep] * n + owner[seg[keep]])
     pid, tri = pairs // n, pairs % n
@@ -174,7 +176,9 @@ def classify_triangles(scene: Scene, facts: PixelFacts, tris: Primitives, layout
     N = W * H
     notes: list[str] = []
     p0, p1, _ = triangle_edges(tris)
-    in_band = near_mask(p0, p1, band, W, H)
+    differs = facts.differs & region
+    asking = Occupancy(differs, W, H)  # only differing pixels ask for the band and the boundary zone
+    in_band = near_mask(p0, p1, band, W, H, asking)
     colours = _vertex_colours(tris, layout, scene.shade_model == "flat")
     # hit counts: with additive blending and one colour for every triangle, a pixel holds k units for k hits
     count_e = facts.covered_e.astype(np.int64)
@@ -194,9 +198,7 @@ def classify_triangles(scene: Scene, facts: PixelFacts, tris: Primitives, layout
             notes.append("watertight scene whose triangles differ in colour: hits cannot be counted, "
                          "gaps are found, double hits are not")
         edge_is_boundary = _boundary_edges(tris)
-        zone = near_mask(p0[edge_is_boundary], p1[edge_is_boundary], max(BOUNDARY_ZONE_PX, band), W, H)
-
-    differs = facts.differs & region
+        zone = near_mask(p0[edge_is_boundary], p1[edge_is_boundary], max(BOUNDARY_ZONE_PX, band), W, H, asking)
     if scene.watertight:
         interior = (count_e == 1) & ~zone
         double = differs & (count_a >= 2) & (count_a > count_e) & (count_e <= 1) if counting else np.zeros(N, bool)

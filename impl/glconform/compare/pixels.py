@@ -38,11 +38,14 @@ def pixel_facts(scene: Scene, expected: np.ndarray, actual: np.ndarray) -> Pixel
     """Coverage is "differs from the clear colour": a fragment whose colour equals the clear colour is invisible
     to any image comparison, so scenes draw with colours distinct from it."""
     clear = clear_rgba8(scene)
-    e = expected.reshape(-1, 4).astype(np.int16)
-    a = actual.reshape(-1, 4).astype(np.int16)
-    return PixelFacts(width=scene.width, height=scene.height, clear=clear, expected=e, actual=a,
-                      diff=np.abs(e - a).max(axis=1), covered_e=np.any(e != clear, axis=1),
-                      covered_a=np.any(a != clear, axis=1), additive=scene.blend == "additive")
+    e8 = np.ascontiguousarray(expected, dtype=np.uint8).reshape(-1, 4)
+    a8 = np.ascontiguousarray(actual, dtype=np.uint8).reshape(-1, 4)
+    # whole RGBA8 pixels compared as one 32-bit word each
+    clear_word = clear.astype(np.uint8).view(np.uint32)[0]
+    diff = (np.maximum(e8, a8) - np.minimum(e8, a8)).max(axis=1).astype(np.int16)
+    return PixelFacts(width=scene.width, height=scene.height, clear=clear, expected=e8.astype(np.int16),
+                      actual=a8.astype(np.int16), diff=diff, covered_e=e8.view(np.uint32)[:, 0] != clear_word,
+                      covered_a=a8.view(np.uint32)[:, 0] != clear_word, additive=scene.blend == "additive")
 
 
 def count_channel(unit: np.ndarray, clear: np.ndarray) -> np.ndarray:
@@ -58,7 +61,14 @@ def hit_counts(values: np.ndarray, clear: np.ndarray, unit: np.ndarray) -> np.nd
     """How many fragments of colour `unit` were added onto the clear colour: round((value - clear) / unit) in the
     counting channel. values (n, 4), unit (n, 4) or (4,). A pixel whose unit is zero in every channel counts 0."""
     values = np.asarray(values).reshape(-1, 4)
-    unit = np.broadcast_to(np.asarray(unit, dtype=np.int64).reshape(-1, 4), values.shape)
+    unit = np.asarray(unit, dtype=np.int64)
+    if unit.ndim == 1:  # one unit colour for every pixel (counting scenes): one channel, one division
+        k = int(count_channel(unit, clear)[0])
+        u = int(unit[k])
+        if u <= 0:
+            return np.zeros(len(values), np.int64)
+        return np.floor((values[:, k].astype(np.int64) - clear[k]) / u + 0.5).astype(np.int64)
+    unit = unit.reshape(-1, 4)
     k = count_channel(unit, clear)
     rows = np.arange(len(values))
     u = unit[rows, k]

@@ -26,12 +26,13 @@ def gate(candidates: np.ndarray, diff: np.ndarray, shading_lsb: int, allowance: 
 
 
 def statistics(expected: np.ndarray, actual: np.ndarray, diff: np.ndarray) -> dict[str, float]:
-    e = expected.astype(np.int16)
-    a = actual.astype(np.int16)
-    err = np.abs(e - a)
-    mse = float(np.mean(err.astype(np.float64) ** 2)) if err.size else 0.0
-    stats = {"mean_error": float(err.mean()) if err.size else 0.0,
-             "max_error": float(err.max()) if err.size else 0.0,
+    e = np.asarray(expected, dtype=np.uint8)
+    a = np.asarray(actual, dtype=np.uint8)
+    err = np.maximum(e, a) - np.minimum(e, a)  # |e - a| without leaving 8 bits
+    n = err.size
+    mse = float(np.square(err, dtype=np.uint16).sum(dtype=np.int64)) / n if n else 0.0
+    stats = {"mean_error": float(err.sum(dtype=np.int64)) / n if n else 0.0,
+             "max_error": float(err.max()) if n else 0.0,
              "mse": mse,
              "differing_pixels": float(np.count_nonzero(diff))}
     if mse > 0:
