@@ -16,21 +16,24 @@ from .triangles import TIE_RULES, triangle_fragments
 DEFAULT_SUBPIXEL_BITS = 8
 
 
-def _interpolate(prims: Primitives, index: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """Perspective-correct interpolation (14.6.1 eq. 14.9): weights are window-space barycentrics."""
+def _interpolate(prims: Primitives, index: np.ndarray, weights: np.ndarray, columns: slice = slice(None)
+                 ) -> np.ndarray:
+    """Perspective-correct interpolation (14.6.1 eq. 14.9) of the attribute columns; weights are window-space
+    barycentrics."""
     wv = weights * prims.inv_w[index]
     wv /= wv.sum(axis=1, keepdims=True)
-    return np.einsum("nk,nkm->nm", wv, prims.attributes[index])
+    attrs = prims.attributes[:, :, columns]
+    out = wv[:, :1] * attrs[index, 0]
+    for k in range(1, attrs.shape[1]):
+        out += wv[:, k:k + 1] * attrs[index, k]
+    return out
 
 
 def _fragment_colors(scene: Scene, prims: Primitives, layout: AttributeLayout, index: np.ndarray,
                      weights: np.ndarray) -> np.ndarray:
     front = prims.front[index]
-    if scene.shade_model == "flat":
-        attrs = prims.flat[index]
-    else:
+    if layout.stage == "fragment" and scene.shade_model == "smooth":
         attrs = _interpolate(prims, index, weights)
-    if layout.stage == "fragment":
         color = np.empty((len(index), 4))
         for back in (False, True):
             sel = front == (not back) if scene.lighting.two_side else np.full(len(index), not back)
@@ -39,7 +42,17 @@ def _fragment_colors(scene: Scene, prims: Primitives, layout: AttributeLayout, i
                              attrs[sel, layout.COLOR], back=back, stage_normalize=True)
                 color[sel] = p + s
         return color
-    return np.where(front[:, None], attrs[:, layout.FRONT], attrs[:, layout.BACK])
+
+    def colours(side: slice) -> np.ndarray:
+        if scene.shade_model == "flat":
+            return prims.flat[index, side]
+        return _interpolate(prims, index, weights, side)
+    # interpolate only the side(s) the fragments show (lines and front faces need no back colour)
+    if front.all():
+        return colours(layout.FRONT)
+    if not front.any():
+        return colours(layout.BACK)
+    return np.where(front[:, None], colours(layout.FRONT), colours(layout.BACK))
 
 
 def _line_fragments(scene, lines: Primitives, subpixel_bits):
