@@ -20,26 +20,41 @@ def compose(width: int, height: int, clear_color, pixel: np.ndarray, depth: np.n
     the passing fragments onto the clear colour, clamped (GL_ONE, GL_ONE on a normalized buffer)."""
     image = np.empty((height * width, 4), np.int64)
     image[:] = to_unorm8(np.asarray(clear_color, dtype=np.float64))
+    if len(pixel) and not depth_test:
+        # no depth test: order matters only for "last wins", found without sorting
+        if blend == "additive":
+            for c in range(4):
+                image[:, c] += np.bincount(pixel, weights=rgba8[:, c], minlength=width * height).astype(np.int64)
+            np.minimum(image, 255, out=image)
+        else:
+            last = np.full(width * height, -1, np.int64)
+            np.maximum.at(last, pixel, order)
+            win = np.flatnonzero(order == last[pixel])
+            # one primitive never produces a pixel twice; if it did, the later fragment wins
+            if np.bincount(pixel[win], minlength=width * height).max(initial=0) > 1:
+                _, first_from_end = np.unique(pixel[win][::-1], return_index=True)
+                win = win[::-1][first_from_end]
+            image[pixel[win]] = rgba8[win]
+        return image.reshape(height, width, 4).astype(np.uint8)
     if len(pixel) == 0:
         return image.reshape(height, width, 4).astype(np.uint8)
     idx = np.lexsort((order, pixel))
     pixel, depth, rgba8 = pixel[idx], depth[idx], rgba8[idx]
     group_start = np.ones(len(pixel), bool)
     group_start[1:] = pixel[1:] != pixel[:-1]
-    if depth_test:
-        # segmented running minimum of the earlier depths: offset each group below all earlier ones
-        group = np.cumsum(group_start) - 1
-        shifted = depth - 4.0 * group
-        prior = np.empty_like(shifted)
-        prior[0] = np.inf
-        prior[1:] = np.minimum.accumulate(shifted)[:-1]
-        prior = np.where(group_start, 1.0, prior + 4.0 * group)  # the depth buffer is cleared to 1
-        passed = depth < prior
-        pixel, rgba8 = pixel[passed], rgba8[passed]
-        group_start = np.ones(len(pixel), bool)
-        group_start[1:] = pixel[1:] != pixel[:-1]
+    # segmented running minimum of the earlier depths: offset each group below all earlier ones
+    group = np.cumsum(group_start) - 1
+    shifted = depth - 4.0 * group
+    prior = np.empty_like(shifted)
+    prior[0] = np.inf
+    prior[1:] = np.minimum.accumulate(shifted)[:-1]
+    prior = np.where(group_start, 1.0, prior + 4.0 * group)  # the depth buffer is cleared to 1
+    passed = depth < prior
+    pixel, rgba8 = pixel[passed], rgba8[passed]
     if len(pixel) == 0:
         return image.reshape(height, width, 4).astype(np.uint8)
+    group_start = np.ones(len(pixel), bool)
+    group_start[1:] = pixel[1:] != pixel[:-1]
     if blend == "additive":
         starts = np.flatnonzero(group_start)
         sums = np.add.reduceat(rgba8, starts, axis=0)
