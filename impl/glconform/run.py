@@ -41,8 +41,7 @@ def reference_bits(info: BackendInfo) -> int:
 
 
 def tolerance_for(scene: Scene, overrides: dict | None) -> Tolerance:
-    base = default_tolerance(scene)
-    return dataclasses.replace(base, **overrides) if overrides else base
+    return default_tolerance(scene, **(overrides or {}))
 
 
 @dataclass
