@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from glconform.classic import EdgeWalkBackend
-from glconform.compare import CATEGORY_INDEX, Tolerance, compare
+from glconform.compare import CATEGORY_INDEX, Tolerance, compare, default_tolerance
 from glconform.compare.verdict import FAIL, PASS, PASS_ALLOWED
 from glconform.reference import render
 from glconform.scene import Draw, Scene
@@ -220,3 +220,34 @@ def test_tie_rule_change_on_a_larger_fan_is_allowed():
     result = compare(scene, render(scene, 8, "top-left"), render(scene, 8, "bottom-left"))
     assert result.verdict.verdict in (PASS, PASS_ALLOWED)
     assert not {"gap", "double hit", "coverage"} & set(result.verdict.counts)
+
+
+def test_another_valid_tie_rule_never_fails_any_triangle_scene():
+    # GL 4.6 14.6.1 mandates no tie rule: an implementation drawing bottom-left where the reference draws top-left
+    # is conforming, so every difference must be edge ownership (including where a moved edge of an overlapping,
+    # depth-tested triangle shows the triangle underneath), never a failure
+    from glconform.run import suite_scenes
+    failed = []
+    for scene in suite_scenes(["triangles"]):
+        expected, actual = render(scene, 8, "top-left"), render(scene, 8, "bottom-left")
+        v = compare(scene, expected, actual, default_tolerance(scene), 8).verdict
+        if v.verdict not in ("pass", "pass (allowed deviation)") or set(v.counts) - {"edge ownership"}:
+            failed.append(f"{scene.id}: {v.message}")
+    assert not failed, failed[:5]
+
+
+def test_moved_edge_over_a_depth_tested_triangle_is_edge_ownership():
+    # triangles/depth/interpenetrating: the tilted triangle (magenta, 255,32,255) has the edge (4,4)-(28,28) through
+    # the centres (k+.5, k+.5); for k = 16..20 it is nearer than the flat triangle (cyan, 32,255,255) behind it.
+    # The reference owns that edge; an implementation that does not shows the flat triangle there instead, whose
+    # own edges are more than 1.5 px away: still an ownership question, not shading.
+    from glconform.run import suite_scenes
+    scene = next(s for s in suite_scenes(["triangles"]) if s.id == "triangles/depth/interpenetrating")
+    expected = render(scene, 8)
+    actual = expected.copy()
+    for k in range(16, 21):
+        assert tuple(expected[k, k, :3]) == (255, 32, 255)
+        actual[k, k, :3] = (32, 255, 255)
+    v = compare(scene, expected, actual, default_tolerance(scene), 8).verdict
+    assert v.verdict == PASS_ALLOWED, v.message
+    assert v.counts == {"edge ownership": 5}

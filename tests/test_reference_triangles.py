@@ -124,3 +124,32 @@ def test_point_sampling_small_triangle_and_degenerate():
     assert got == strictly
     # zero area: nothing
     assert render(counting_scene([((1, 1), (3, 3), (5, 5))], 6, 6)).max() == 0
+
+
+def _depth_scene(name):
+    from glconform.scene.families import scenes_for
+    return next(s for s in scenes_for("triangles") if s.id == f"triangles/depth/{name}")
+
+
+def _colour_counts(image):
+    values, counts = np.unique(image.reshape(-1, 4)[:, :3], axis=0, return_counts=True)
+    return {tuple(int(c) for c in v): int(n) for v, n in zip(values, counts)}
+
+
+def test_depth_less_hides_the_far_square_in_either_order():
+    # near square [4, 20]^2 (z 0.5, red 255,32,32) and far square [12, 28]^2 (z -0.5, green 32,255,32):
+    # 16 x 16 = 256 centres each, overlapping in [12, 20]^2 = 64 centres, which stay red in both orders
+    for name in ("overlap/near-first", "overlap/far-first"):
+        counts = _colour_counts(render(_depth_scene(name)))
+        assert counts[(255, 32, 32)] == 256 and counts[(32, 255, 32)] == 256 - 64
+
+
+def test_depth_less_rejects_equal_depth():
+    # the same 20 x 20 square twice at one depth: every later fragment has an equal depth and fails GL_LESS
+    counts = _colour_counts(render(_depth_scene("equal-depth")))
+    assert counts == {(0, 0, 0): 32 * 32 - 400, (32, 32, 255): 400}
+
+
+def test_depth_in_perspective_is_order_independent():
+    assert np.array_equal(render(_depth_scene("perspective/near-last")),
+                          render(_depth_scene("perspective/near-first")))

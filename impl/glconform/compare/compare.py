@@ -208,7 +208,8 @@ def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: T
         if lr.allowance is not None:
             allowance = lr.allowance
     if has_tris:
-        tr = classify_triangles(scene, facts, tris, layout, band, tri_region, tolerance.shading_lsb)
+        tr = classify_triangles(scene, facts, tris, layout, band, tri_region, tolerance.shading_lsb,
+                                reference_bits)
         cats[tr.gap] = CATEGORY_INDEX["gap"]
         cats[tr.double] = CATEGORY_INDEX["double hit"]
         cats[tr.ownership] = CATEGORY_INDEX["edge ownership"]

@@ -19,6 +19,7 @@ import numpy as np
 
 from ..reference.framebuffer import to_unorm8
 from ..reference.geometry import AttributeLayout, Primitives
+from ..reference.triangles import triangle_fragments
 from ..scene import Scene
 from .pixels import PixelFacts, hit_counts
 from .proximity import Occupancy, near_mask, segment_neighbourhood
@@ -78,8 +79,8 @@ def _boundary_edges(tris: Primitives) -> np.ndarray:
     return counts[inv.reshape(-1)] == 1
 
 
-def _neighbours(pids: np.ndarray, facts: PixelFacts, tris: Primitives, colours: np.ndarray, band: float
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _neighbours(pids: np.ndarray, facts: PixelFacts, tris: Primitives, colours: np.ndarray, band: float,
+                bits: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(pixel, triangle) pairs for the triangles with an edge within NEIGHBOUR_PX of each pixel centre (a triangle
     that takes a pixel it should not is that close), with the RGBA8 colour the triangle gives the pixel
     (perspective-correct barycentrics at the centre, clamped to the triangle) and whether the centre lies in the
@@ -89,12 +90,20 @@ def _neighbours(pids: np.ndarray, facts: PixelFacts, tris: Primitives, colours: 
     p0, p1, owner = triangle_edges(tris)
     want = np.zeros(W * H, bool)
     want[pids] = True
-    near = np.flatnonzero(Occupancy(want, W, H).touched(p0, p1, NEIGHBOUR_PX))
+    occupancy = Occupancy(want, W, H)
+    near = np.flatnonzero(occupancy.touched(p0, p1, NEIGHBOUR_PX))
     seg, x, y, _ = segment_neighbourhood(p0[near], p1[near], NEIGHBOUR_PX, W, H)
     seg = near[seg]
     pid = y * W + x
     keep = want[pid]
-    pairs = np.unique(pid[keep] * n + owner[seg[keep]])
+    # and the triangles that hold the centre well inside: where triangles overlap (depth test, later triangles on
+    # top), moving one triangle's edge shows the one underneath, whose own edges may be far away
+    w2 = tris.window[:, :, :2]
+    over = np.flatnonzero(occupancy.touched(w2.min(axis=1), w2.max(axis=1), 0.0))
+    t_in, xy_in, _ = triangle_fragments(tris.vertices[over], bits, W, H)
+    pid_in = xy_in[:, 1] * W + xy_in[:, 0]
+    hold = want[pid_in]
+    pairs = np.unique(np.concatenate([pid[keep] * n + owner[seg[keep]], pid_in[hold] * n + over[t_in[hold]]]))
     pid, tri = pairs // n, pairs % n
     w = tris.window[tri, :, :2]
     c = np.stack([pid % W + 0.5, pid // W + 0.5], axis=1)
@@ -115,7 +124,7 @@ def _neighbours(pids: np.ndarray, facts: PixelFacts, tris: Primitives, colours: 
 
 
 def _other_fragments(pids: np.ndarray, in_band: np.ndarray, facts: PixelFacts, tris: Primitives,
-                     colours: np.ndarray | None, band: float, shading_lsb: int) -> np.ndarray:
+                     colours: np.ndarray | None, band: float, shading_lsb: int, bits: int) -> np.ndarray:
     """For pixels covered in both images whose colour differs beyond the gate: whether the difference is which
     triangle produced the pixel rather than how it was shaded.
     - centre in the tie band: two triangles hold it (within the band) and give it colours more than the gate
@@ -127,7 +136,7 @@ def _other_fragments(pids: np.ndarray, in_band: np.ndarray, facts: PixelFacts, t
     if colours is None or len(pids) == 0 or len(tris.order) < 2:
         return out
     N = facts.width * facts.height
-    pid, tri, c, inside = _neighbours(pids, facts, tris, colours, band)
+    pid, tri, c, inside = _neighbours(pids, facts, tris, colours, band, bits)
     hit = np.zeros(N, bool)
     # tie band: spread of the colours of the triangles holding the centre
     sel = inside & in_band[pid]
@@ -171,7 +180,8 @@ def _finding(category: str, pids: np.ndarray, width: int, message: str) -> Findi
 
 
 def classify_triangles(scene: Scene, facts: PixelFacts, tris: Primitives, layout: AttributeLayout, band: float,
-                       region: np.ndarray, shading_lsb: int) -> TriangleResult:
+                       region: np.ndarray, shading_lsb: int, bits: int) -> TriangleResult:
+    """bits: the subpixel bits tris.vertices are snapped to (the reference's)."""
     W, H = facts.width, facts.height
     N = W * H
     notes: list[str] = []
@@ -210,7 +220,7 @@ def classify_triangles(scene: Scene, facts: PixelFacts, tris: Primitives, layout
     # band, coverage outside it), else left to the shading gates
     q = np.flatnonzero(differs & ~cdiff & ~gap & ~double & facts.covered_e & facts.covered_a
                        & (facts.diff > shading_lsb))
-    cdiff[q[_other_fragments(q, in_band, facts, tris, colours, band, shading_lsb)]] = True
+    cdiff[q[_other_fragments(q, in_band, facts, tris, colours, band, shading_lsb, bits)]] = True
     ownership = cdiff & in_band
     coverage = cdiff & ~in_band
     handled = gap | double | ownership | coverage

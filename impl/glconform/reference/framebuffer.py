@@ -5,6 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 
+DEPTH_BITS = 32
+
+
 def to_unorm8(color: np.ndarray) -> np.ndarray:
     """round(clamp(c) * 255), round to nearest (GL 4.6 section 2.3.5.2)."""
     return np.floor(np.clip(color, 0.0, 1.0) * 255.0 + 0.5).astype(np.int64)
@@ -16,7 +19,7 @@ def compose(width: int, height: int, clear_color, pixel: np.ndarray, depth: np.n
 
     Fragments reach a pixel in submission order. With GL_LESS a fragment passes when its depth is below every
     earlier fragment's depth at that pixel (failing ones never lower the stored depth, so the running minimum of all
-    earlier depths is the stored value). Without blending the last passing fragment wins; additive blending sums
+    earlier depths is the stored value); depths are stored with DEPTH_BITS fixed-point bits. Without blending the last passing fragment wins; additive blending sums
     the passing fragments onto the clear colour, clamped (GL_ONE, GL_ONE on a normalized buffer)."""
     image = np.empty((height * width, 4), np.int64)
     image[:] = to_unorm8(np.asarray(clear_color, dtype=np.float64))
@@ -42,14 +45,18 @@ def compose(width: int, height: int, clear_color, pixel: np.ndarray, depth: np.n
     pixel, depth, rgba8 = pixel[idx], depth[idx], rgba8[idx]
     group_start = np.ones(len(pixel), bool)
     group_start[1:] = pixel[1:] != pixel[:-1]
-    # segmented running minimum of the earlier depths: offset each group below all earlier ones
+    # The depth buffer holds 32-bit fixed-point values (finer than any GL implementation's): equal depths compare
+    # equal exactly, and integers let a segmented running minimum be computed by offsetting each pixel's group
+    # below all earlier ones without rounding.
+    top = (1 << DEPTH_BITS) - 1
+    fixed = np.clip(np.floor(depth * top + 0.5), 0, top).astype(np.int64)
     group = np.cumsum(group_start) - 1
-    shifted = depth - 4.0 * group
+    shifted = fixed - (group << (DEPTH_BITS + 1))
     prior = np.empty_like(shifted)
-    prior[0] = np.inf
+    prior[0] = top
     prior[1:] = np.minimum.accumulate(shifted)[:-1]
-    prior = np.where(group_start, 1.0, prior + 4.0 * group)  # the depth buffer is cleared to 1
-    passed = depth < prior
+    prior = np.where(group_start, top, prior + (group << (DEPTH_BITS + 1)))  # the buffer is cleared to 1
+    passed = fixed < prior
     pixel, rgba8 = pixel[passed], rgba8[passed]
     if len(pixel) == 0:
         return image.reshape(height, width, 4).astype(np.uint8)

@@ -509,7 +509,42 @@ def flat_scenes() -> list[Scene]:
     return out
 
 
+def _quad(x0, y0, x1, y1, z, colour) -> Draw:
+    corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y0), (x1, y1), (x0, y1)]
+    return Draw(mode="triangles", positions=tuple(pos(x, y, z) for x, y in corners), colors=(colour,) * 6)
+
+
+def depth_scenes() -> list[Scene]:
+    """Depth test GL_LESS (GL 4.6 section 17.3.4) against a buffer cleared to 1. With pixel_ortho, window depth is
+    (1 - z) / 2: a larger z is nearer. Depths at pixel centres differ by far more than a 24-bit buffer resolves,
+    so only the rule is tested, not the buffer's precision."""
+    near, far = _quad(4.0, 4.0, 20.0, 20.0, 0.5, MARKS[0]), _quad(12.0, 12.0, 28.0, 28.0, -0.5, MARKS[1])
+    cases = {
+        "overlap/near-first": ("the near square drawn first: the far one is hidden where they overlap", [near, far]),
+        "overlap/far-first": ("the far square drawn first: the near one covers it where they overlap", [far, near]),
+        "equal-depth": ("the same square twice at one depth: LESS keeps the first colour",
+                        [_quad(6.0, 6.0, 26.0, 26.0, 0.0, MARKS[2]), _quad(6.0, 6.0, 26.0, 26.0, 0.0, MARKS[3])]),
+    }
+    # two triangles crossing in depth along x = 16.25, which passes no pixel centre: z = 0.05 (x - 16.25) on the
+    # tilted one, 0 on the flat one, so the nearest centres differ by 0.0125 in z
+    tilt = Draw(mode="triangles", colors=(MARKS[4],) * 3,
+                positions=(pos(4.0, 4.0, 0.05 * (4.0 - 16.25)), pos(28.0, 10.0, 0.05 * (28.0 - 16.25)),
+                           pos(28.0, 28.0, 0.05 * (28.0 - 16.25))))
+    flat = Draw(mode="triangles", colors=(MARKS[5],) * 3, positions=(pos(4.0, 28.0), pos(4.0, 6.0), pos(28.0, 20.0)))
+    cases["interpenetrating"] = ("two triangles crossing in depth along a line between pixel centres", [tilt, flat])
+    out = [scene(f"triangles/depth/{name}", text, SIZE, SIZE, draws, params(case=name),
+                 projection=pixel_ortho(SIZE, SIZE), depth_test=True) for name, (text, draws) in cases.items()]
+    # perspective: depth is no longer linear in z_eye but stays monotonic; the nearer square wins either order
+    proj = frustum(-1.0, 1.0, -1.0, 1.0, 1.0, 10.0)
+    a = _quad(-1.2, -1.2, 0.4, 0.4, -3.0, MARKS[6])
+    b = _quad(-0.4, -0.4, 1.6, 1.6, -2.0, MARKS[7])
+    for name, draws in (("perspective/near-last", [a, b]), ("perspective/near-first", [b, a])):
+        out.append(scene(f"triangles/depth/{name}", "two squares at eye depths 2 and 3 in perspective",
+                         SIZE, SIZE, draws, params(case=name), projection=proj, depth_test=True))
+    return out
+
+
 def scenes() -> list[Scene]:
     return (fan_scenes() + grid_scenes() + jitter_scenes() + strip_scenes() + sliver_scenes() + centre_scenes()
             + tiny_scenes() + large_scenes() + degenerate_scenes() + near_clip_scenes() + side_clip_scenes()
-            + perspective_colour_scenes() + flat_scenes())
+            + perspective_colour_scenes() + flat_scenes() + depth_scenes())
