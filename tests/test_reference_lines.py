@@ -208,3 +208,26 @@ def test_subpixel_bits_change_snapping():
     # 4 bits snaps it to 1.0, exactly the corner, which the perturbation puts into pixel 0's diamond.
     assert fragments(1.03, 0.5, 5.5, 0.5, bits=8)[0] == (1, 0)
     assert fragments(1.03, 0.5, 5.5, 0.5, bits=4)[0] == (0, 0)
+
+
+def test_line_colour_is_perspective_correct():
+    # frustum(-1, 1, -1, 1, 1, 10) on a 64x64 viewport: x_ndc = x / -z. Endpoints a = (-0.5, y_a, -1) and
+    # b = (1.5, y_b, -3) land at window x 16 and 48 (w_a = 1, w_b = 3), on the row of centres y = 32.5.
+    # 14.5.1: t = projection of the fragment centre, then c = ((1-t) c_a / w_a + t c_b / w_b) / ((1-t)/w_a + t/w_b)
+    from glconform.scene.matrices import frustum
+    ya, yb = 1 / 64 * 1, 1 / 64 * 3
+    ca, cb = 0.2, 1.0
+    scene = Scene(id="t/persp", width=64, height=64, projection=frustum(-1, 1, -1, 1, 1, 10),
+                  draws=(Draw("lines", ((-0.5, ya, -1.0, 1.0), (1.5, yb, -3.0, 1.0)),
+                              ((ca, 0.0, 0.0, 1.0), (cb, 0.0, 0.0, 1.0))),))
+    row = render(scene)[32, :, 0]
+    # both ends lie on diamond corners, (16, 32.5) and (48, 32.5): perturbed, they fall into the diamonds of
+    # pixels 15 and 47, so 15 is the first fragment and 47 is not drawn (half-open)
+    drawn = np.flatnonzero(row)
+    assert drawn.min() == 15 and drawn.max() == 46 and len(drawn) == 32
+    for x in (15, 16, 24, 31, 40, 46):
+        t = min(max((x + 0.5 - 16) / 32, 0.0), 1.0)
+        c = ((1 - t) * ca + t * cb / 3) / ((1 - t) + t / 3)
+        assert row[x] == int(c * 255 + 0.5), (x, row[x], c * 255)
+    # t = 0.484375 at x = 31: c = 0.391, where a ramp linear in the window would give 0.588
+    assert row[31] == 100

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 
-from ..matrices import pixel_ortho
+from ..matrices import frustum, pixel_ortho
 from ..model import Scene
 from ._common import Rng, gpos, line_draw, num, params, pos, rgb, scene
 
@@ -347,6 +347,25 @@ def long_scenes() -> list[Scene]:
     return out
 
 
+def perspective_scenes() -> list[Scene]:
+    """Lines receding in depth under a perspective projection: colour is interpolated perspective-correctly
+    (14.5.1: t at the fragment, then weighted by 1/w of the endpoints), so the middle of the image is not the
+    middle of the colour ramp; one line also crosses the near plane (clipped in z, 13.7)."""
+    proj = frustum(-0.5, 0.5, -0.5, 0.5, 1.0, 20.0)
+    cases = {  # eye-space endpoints (x, y, z)
+        "x-major": ((-0.6, -0.2, -1.5), (2.2, 0.9, -8.0)),
+        "y-major": ((0.25, -0.7, -1.6), (-0.9, 3.5, -9.0)),
+        "receding-diagonal": ((-0.6, -0.6, -1.25), (1.5, 1.5, -6.0)),
+        "crossing-near": ((0.3, -0.2, 0.5), (-0.8, 0.6, -6.0)),
+    }
+    out = []
+    for name, (a, b) in cases.items():
+        draw = line_draw("lines", [pos(*a), pos(*b)], list(GRADIENT))
+        out.append(scene(f"lines/perspective/{name}", f"smooth-coloured line in perspective, {name}", SIZE, SIZE,
+                         [draw], params(case=name, z0=a[2], z1=b[2]), projection=proj, clear_color=BLACK_CLEAR))
+    return out
+
+
 def scenes() -> list[Scene]:
     return (octant_scenes() + endpoint_scenes() + axis_scenes() + short_scenes() + clip_scenes() + strip_scenes()
-            + turn_and_loop_scenes() + wide_scenes() + colour_scenes() + long_scenes())
+            + turn_and_loop_scenes() + wide_scenes() + colour_scenes() + long_scenes() + perspective_scenes())
