@@ -253,6 +253,12 @@ def _companion():
                 colors=(WHITE,) * 3)
 
 
+def _beside_companion(id: str, description: str, tri, parameters) -> Scene:
+    """One special triangle, in the first mark colour, drawn with the companion so the image is never empty."""
+    draw = Draw(mode="triangles", positions=tuple(gpos(*v) for v in tri), colors=(MARKS[0],) * 3)
+    return scene(id, description, SIZE, SIZE, [draw, _companion()], parameters, projection=pixel_ortho(SIZE, SIZE))
+
+
 TINY_SINGLES = {  # a sub-pixel triangle near (16, 22); the pixel centre there is (16.5, 22.5)
     "contains-centre": ((16.25, 22.25), (16.875, 22.375), (16.4375, 22.875)),
     "misses-centres": ((16.0625, 22.0625), (16.375, 22.125), (16.125, 22.375)),
@@ -276,11 +282,9 @@ def tiny_scenes() -> list[Scene]:
     out.append(_watertight("triangles/tiny/fan-radius0.75", "fan of 8 sub-pixel triangles around a pixel centre",
                            [_fan_draw((16.5, 16.5), ring, "triangle_fan")], params(radius=0.75, triangles=8)))
     for name, tri in TINY_SINGLES.items():
-        draw = Draw(mode="triangles", positions=tuple(gpos(*v) for v in tri), colors=(MARKS[0],) * 3)
-        out.append(scene(f"triangles/tiny/single-{name}", f"a lone sub-pixel triangle that {name.replace('-', ' ')}"
-                         f", beside an ordinary triangle", SIZE, SIZE, [draw, _companion()],
-                         params(case=name, vertices=";".join(vec_text(v) for v in tri)),
-                         projection=pixel_ortho(SIZE, SIZE)))
+        out.append(_beside_companion(f"triangles/tiny/single-{name}",
+                                     f"a lone sub-pixel triangle that {name.replace('-', ' ')}, beside an ordinary "
+                                     f"triangle", tri, params(case=name, vertices=";".join(vec_text(v) for v in tri))))
     return out
 
 
@@ -326,10 +330,8 @@ DEGENERATE = {  # zero-area triangles beside an ordinary one
 def degenerate_scenes() -> list[Scene]:
     out = []
     for name, tri in DEGENERATE.items():
-        draw = Draw(mode="triangles", positions=tuple(gpos(*v) for v in tri), colors=(MARKS[0],) * 3)
-        out.append(scene(f"triangles/degenerate/{name}",
-                         f"zero-area triangle ({name.replace('-', ' ')}): no fragment; beside an ordinary triangle",
-                         SIZE, SIZE, [draw, _companion()], params(case=name), projection=pixel_ortho(SIZE, SIZE)))
+        out.append(_beside_companion(f"triangles/degenerate/{name}", f"zero-area triangle ({name.replace('-', ' ')}):"
+                                     f" no fragment; beside an ordinary triangle", tri, params(case=name)))
     # offset (0.3125, 0.1875) with 4-px cells: no edge of these meshes passes through a pixel centre, so the
     # zero-area triangles lying along mesh edges cover no centre either
     vertices, _ = grid_mesh(6, 4, 4.3125, 4.1875, 4.0, 6.0)
