@@ -22,10 +22,12 @@ def _interpolate(prims: Primitives, index: np.ndarray, weights: np.ndarray, colu
     barycentrics."""
     wv = weights * prims.inv_w[index]
     wv /= wv.sum(axis=1, keepdims=True)
-    attrs = prims.attributes[:, :, columns]
-    out = wv[:, :1] * attrs[index, 0]
-    for k in range(1, attrs.shape[1]):
-        out += wv[:, k:k + 1] * attrs[index, k]
+    out = None
+    for k in range(prims.attributes.shape[1]):
+        # one contiguous (primitives, columns) table per vertex: gathering from it is what dominates
+        term = np.ascontiguousarray(prims.attributes[:, k, columns])[index]
+        term *= wv[:, k:k + 1]
+        out = term if out is None else np.add(out, term, out=out)
     return out
 
 
