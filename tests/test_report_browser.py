@@ -252,3 +252,42 @@ def test_long_lists_are_listed_a_page_at_a_time(browser, tmp_path):
     browser.find_element(By.ID, "f-failures").click()
     assert text(browser, "f-count") == "showing 150 of 450" and len(visible_rows(browser)) == 150
     assert not browser.find_element(By.ID, "results-more").is_displayed()
+
+
+def test_a_real_run_reads_right_in_the_page(browser, tmp_path):
+    # the whole chain: glconform.run on the example scenes (reference and Bresenham) -> report -> page
+    import json
+
+    from glconform.golden import default_references_dir
+    from glconform.run import run_suite, suite_scenes
+    run_dir = tmp_path / "real"
+    summary = run_suite(suite_scenes(["examples"]), ["reference", "bresenham"], run_dir, default_references_dir())
+    page = build_report(run_dir)
+    open_page(browser, page)
+    cells = browser.execute_script("""
+        return Array.from(document.querySelectorAll('#matrix tbody td.cell')).filter(td => td.dataset.backend)
+          .map(td => [td.dataset.backend, ['pass', 'allowed', 'fail', 'error', 'skip'].map(
+            k => { var s = td.querySelector('[data-verdict="' + k + '"]'); return s ? +s.textContent : 0; })]);""")
+    want = {}
+    for r in summary.results:
+        row = want.setdefault(r.backend, [0] * 5)
+        row[["pass", "pass (allowed deviation)", "fail", "error", "skip"].index(r.verdict)] += 1
+    assert {b: c for b, c in cells} == want
+    # the counted fan on Bresenham's edge walking: the verdict's worst pixel reads the same in the inspector
+    data = json.loads((run_dir / "results.json").read_text())
+    n, fan = next((i, r) for i, r in enumerate(data["results"])
+                  if r["backend"] == "bresenham" and r["scene_id"] == "examples/watertight-fan")
+    worst = fan["worst"]
+    assert worst["category"] == "double hit"
+    open_scene(browser, page, n)
+    img = browser.find_element(By.CSS_SELECTOR, "#view-actual img")
+    zoom = browser.execute_script("return arguments[0].getBoundingClientRect().width / +arguments[0].dataset.w",
+                                  img)
+    row = 64 - 1 - worst["y"]
+    ActionChains(browser).move_to_element_with_offset(
+        img, int((worst["x"] + 0.5) * zoom - img.size["width"] / 2),
+        int((row + 0.5) * zoom - img.size["height"] / 2)).perform()
+    assert text(browser, "insp-xy") == f"x {worst['x']}, y {worst['y']}"
+    assert text(browser, "insp-actual") == ", ".join(str(v) for v in worst["actual"])
+    assert text(browser, "insp-expected") == ", ".join(str(v) for v in worst["expected"])
+    assert text(browser, "insp-category") == "double hit"
