@@ -291,3 +291,7 @@ def test_a_real_run_reads_right_in_the_page(browser, tmp_path):
     assert text(browser, "insp-actual") == ", ".join(str(v) for v in worst["actual"])
     assert text(browser, "insp-expected") == ", ".join(str(v) for v in worst["expected"])
     assert text(browser, "insp-category") == "double hit"
+    # the scene's JSON is written once per scene and linked from each of its results
+    href = browser.find_element(By.CSS_SELECTOR, ".scene-json a").get_attribute("href")
+    from urllib.parse import unquote, urlparse
+    assert json.loads(Path(unquote(urlparse(href).path)).read_text())["id"] == "examples/watertight-fan"

@@ -117,9 +117,12 @@ class RunWriter:
         if actual is None:
             return
         folder = base / safe_name(result.backend) / scene_dir
+        result.stats["actual_sha"] = hashlib.sha1(actual.tobytes()).hexdigest()[:16]
+        if expected is not None and np.array_equal(expected, actual):
+            result.images["actual"] = result.images["expected"]  # identical: one file serves both
+            return
         write_image(self.run_dir / folder / "actual.png", actual)
         result.images["actual"] = str(folder / "actual.png")
-        result.stats["actual_sha"] = hashlib.sha1(actual.tobytes()).hexdigest()[:16]
         if expected is not None and categories is not None and result.verdict != PASS \
                 and expected.shape == actual.shape:
             diff = np.abs(expected.astype(np.int16) - actual.astype(np.int16)).max(axis=2).astype(np.uint8)

@@ -100,8 +100,11 @@ def _plane(image: np.ndarray | None) -> dict | None:
     return {"width": int(image.shape[1]), "height": int(image.shape[0]), "data": pack_plane(image)}
 
 
-def scene_detail(run: Run, n: int, r: SceneResult, out_dir: Path, files: Path) -> dict:
-    """Everything the scene panel shows for result n; writes its heat map and category overlay PNGs."""
+def scene_detail(run: Run, n: int, r: SceneResult, out_dir: Path, files: Path,
+                 scene_files: dict[str, str] | None = None) -> dict:
+    """Everything the scene panel shows for result n; writes its heat map and category overlay PNGs.
+    scene_files: scene id -> URL of the scene's JSON, written once per scene and linked from every result of it
+    (lit scenes carry thousands of vertices: embedding them per result would repeat them per backend)."""
     warnings: list[str] = []
     expected = _read(run, r, "expected", warnings)
     actual = _read(run, r, "actual", warnings)
@@ -129,7 +132,9 @@ def scene_detail(run: Run, n: int, r: SceneResult, out_dir: Path, files: Path) -
             base = expected if expected is not None else actual
             write_image(files / "img" / f"{n}-categories.png", category_overlay(categories, base))
             images["categories"] = url_to(files / "img" / f"{n}-categories.png", out_dir)
-    return {"n": n, "result": r.to_dict(), "scene": run.scenes.get(r.scene_id), "images": images,
+    linked = scene_files is not None and r.scene_id in scene_files
+    return {"n": n, "result": r.to_dict(), "scene": None if linked else run.scenes.get(r.scene_id),
+            "scene_file": scene_files.get(r.scene_id) if linked else None, "images": images,
             "heat_max": heat_max, "map_counts": map_counts, "warnings": warnings,
             "planes": {"expected": _plane(expected), "actual": _plane(actual), "categories": _plane(categories)}}
 
@@ -154,8 +159,14 @@ def build_report(run_dir: Path, out_dir: Path | None = None) -> Path:
     (files / "data").mkdir()
     (files / "img").mkdir()
     _copy_static(files / "static")
+    (files / "scenes").mkdir()
+    scene_files = {}
+    for k, (scene_id, scene) in enumerate(sorted(run.scenes.items())):
+        path = files / "scenes" / f"{k}.json"
+        path.write_text(json.dumps(scene, indent=1), encoding="utf-8")
+        scene_files[scene_id] = url_to(path, out_dir)
     for n, r in enumerate(run.results):
-        detail = scene_detail(run, n, r, out_dir, files)
+        detail = scene_detail(run, n, r, out_dir, files, scene_files)
         (files / "data" / f"{n}.js").write_text(f"glconform.registerDetail({n},{js_json(detail)});\n",
                                                 encoding="utf-8")
     index = report_index(run)

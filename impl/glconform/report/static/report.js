@@ -455,7 +455,10 @@
       'scene id': r.scene_id, 'scene hash': r.scene_hash, 'family': r.family, 'backend': r.backend,
       'verdict': r.verdict, 'expectation': r.expectation || '(none)', 'duration (s)': r.duration_s
     }, 'result-facts')));
-    if (d.scene) {
+    if (d.scene_file) {
+      box.appendChild(el('section', { cls: 'scene-json' }, el('h3', { text: 'scene' }),
+                         el('a', { href: d.scene_file, text: 'scene (JSON)' })));
+    } else if (d.scene) {
       box.appendChild(el('details', { cls: 'scene-json' }, el('summary', { text: 'scene (JSON)' }),
                          el('pre', { text: JSON.stringify(d.scene, null, 2) })));
     }
