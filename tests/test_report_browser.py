@@ -129,13 +129,13 @@ def test_failures_only_hides_passing_scenes_and_ids_stay_text(browser, report):
     assert visible_rows(browser) == [("lines/b", "fail")]
 
 
-def hover_pixel(driver, kind: str, x: int, y: int):
+def hover_pixel(driver, kind: str, x: int, y: int, height: int = H):
     """Move the pointer over window pixel (x, y) of one view (y counts from the bottom row)."""
     img = driver.find_element(By.CSS_SELECTOR, f"#view-{kind} img")
     zoom = driver.execute_script("return arguments[0].getBoundingClientRect().width / +arguments[0].dataset.w",
                                  img)
     size = img.size
-    row = H - 1 - y
+    row = height - 1 - y
     dx = int((x + 0.5) * zoom - size["width"] / 2)
     dy = int((row + 0.5) * zoom - size["height"] / 2)
     ActionChains(driver).move_to_element_with_offset(img, dx, dy).perform()
@@ -280,13 +280,7 @@ def test_a_real_run_reads_right_in_the_page(browser, tmp_path):
     worst = fan["worst"]
     assert worst["category"] == "double hit"
     open_scene(browser, page, n)
-    img = browser.find_element(By.CSS_SELECTOR, "#view-actual img")
-    zoom = browser.execute_script("return arguments[0].getBoundingClientRect().width / +arguments[0].dataset.w",
-                                  img)
-    row = 64 - 1 - worst["y"]
-    ActionChains(browser).move_to_element_with_offset(
-        img, int((worst["x"] + 0.5) * zoom - img.size["width"] / 2),
-        int((row + 0.5) * zoom - img.size["height"] / 2)).perform()
+    hover_pixel(browser, "actual", worst["x"], worst["y"], height=64)
     assert text(browser, "insp-xy") == f"x {worst['x']}, y {worst['y']}"
     assert text(browser, "insp-actual") == ", ".join(str(v) for v in worst["actual"])
     assert text(browser, "insp-expected") == ", ".join(str(v) for v in worst["expected"])

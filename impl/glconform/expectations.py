@@ -8,6 +8,7 @@ matching a pattern is an unexpected pass (the pattern may be stale).
 from __future__ import annotations
 
 import fnmatch
+import functools
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,15 +30,15 @@ class Expectations:
     patterns: list[tuple[str, str]] = field(default_factory=list)  # (pattern, reason)
     source: Path | None = None
 
-    def _compiled(self) -> re.Pattern | None:
+    @functools.cached_property
+    def _any(self) -> re.Pattern | None:
+        """All patterns as one regex: most ids match none, and one match() settles that."""
         if not self.patterns:
             return None
-        if not hasattr(self, "_regex"):
-            self._regex = re.compile("|".join(f"(?:{fnmatch.translate(p)})" for p, _ in self.patterns))
-        return self._regex
+        return re.compile("|".join(f"(?:{fnmatch.translate(p)})" for p, _ in self.patterns))
 
     def reason(self, scene_id: str) -> str | None:
-        regex = self._compiled()
+        regex = self._any
         if regex is None or not regex.match(scene_id):
             return None
         for pattern, why in self.patterns:

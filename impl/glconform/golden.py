@@ -79,11 +79,16 @@ class GoldenStore:
 
     def status(self, scene: Scene, bits: int, tie_rule: str = TIE_RULE) -> str:
         """'ok', 'missing' or 'changed' (stale, unreadable or no longer what the reference renders)."""
+        if not golden_path(self.root, scene.id, bits, tie_rule).is_file():
+            return "missing"
+        return "ok" if self._holds(scene, bits, tie_rule, render(scene, bits, tie_rule)) else "changed"
+
+    def _holds(self, scene: Scene, bits: int, tie_rule: str, image: np.ndarray) -> bool:
+        """Whether a fresh, readable golden equal to `image` is on disk."""
         try:
-            image = self.load(scene, bits, tie_rule)
-        except GoldenError as e:
-            return "missing" if "missing" in str(e) else "changed"
-        return "ok" if np.array_equal(image, render(scene, bits, tie_rule)) else "changed"
+            return np.array_equal(self.load(scene, bits, tie_rule), image)
+        except GoldenError:
+            return False
 
     def update(self, scenes: list[Scene], mode: str = "missing", bits_list=GOLDEN_BITS,
                tie_rules=GOLDEN_TIE_RULES) -> dict[str, int]:
@@ -97,10 +102,9 @@ class GoldenStore:
                 entries = manifest.setdefault(golden_key(bits, rule), {})
                 for scene in scenes:
                     path = golden_path(self.root, scene.id, bits, rule)
-                    needed = (mode == "all" or not path.is_file()
-                              or (mode == "changed" and self.status(scene, bits, rule) != "ok"))
-                    if needed:
-                        self.write(scene, bits, render(scene, bits, rule), rule)
+                    image = None if mode == "missing" and path.is_file() else render(scene, bits, rule)
+                    if image is not None and (mode != "changed" or not self._holds(scene, bits, rule, image)):
+                        self.write(scene, bits, image, rule)
                         counts["written"] += 1
                     else:
                         counts["kept"] += 1

@@ -74,9 +74,11 @@ class ClassicBackend:
             pixel.append(xy[:, 1] * scene.width + xy[:, 0])
             color.append(to_unorm8(colors(scene, prims, index, xy.astype(np.float64))))
             order.append(prims.order[index])
-        cat = (lambda parts, shape: np.concatenate(parts) if parts else np.zeros(shape, np.int64))
-        return compose(scene.width, scene.height, scene.clear_color, cat(pixel, 0), np.zeros(len(cat(pixel, 0))),
-                       cat(color, (0, 4)), cat(order, 0), scene.blend, False)
+        pixel = np.concatenate(pixel) if pixel else np.zeros(0, np.int64)
+        color = np.concatenate(color) if color else np.zeros((0, 4), np.int64)
+        order = np.concatenate(order) if order else np.zeros(0, np.int64)
+        return compose(scene.width, scene.height, scene.clear_color, pixel, np.zeros(len(pixel)), color, order,
+                       scene.blend, False)
 
     def close(self) -> None:
         pass
