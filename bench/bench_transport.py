@@ -1,11 +1,16 @@
-"""Transport overhead of the GL worker backends: each GL backend's renderer called in-process (in a fresh process
-that sets the backend's environment itself) against the same renderer through its worker, side by side.
+"""Transport overhead: every GL backend's renderer called in-process against the same renderer through its worker,
+and the exec backend (examples/c-rasterizer's softrast, which this bench builds) against the same program run alone
+on the same request bytes, side by side.
 
-    python bench/bench_transport.py             # 1024^2 x 10k triangles and lines, every available GL backend
+    python bench/bench_transport.py             # 1024^2 x 10k triangles and lines
     python bench/bench_transport.py --quick     # 256^2 x 1000 instead
 
-Overhead = (worker time - in-process time) / in-process time; the target is <= 10 % at 1024^2 x 10k. Each time is
-the best of --repeat runs, the two paths alternating in one process per backend. Nothing here is asserted anywhere.
+Overhead = (through glconform - alone) / alone; the target is <= 10 % at 1024^2 x 10k. The two paths alternate in
+one process, so both see the same load, and each figure is the best of its runs. Two clocks: wall time (what a run
+waits for; on a shared machine it carries the other processes' load) and CPU time (this process and the worker or
+server, all threads: what the transport itself costs, whatever the load). Both paths read a Scene's vertex data from
+the same arrays, made once per Draw (backends.packed), so the comparison is like with like; what making them costs,
+once per scene whichever backends render it, is printed beside. Nothing here is asserted anywhere.
 """
 
 from __future__ import annotations
@@ -14,6 +19,8 @@ import argparse
 import importlib
 import json
 import os
+import resource
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -27,6 +34,58 @@ from bench_scenes import random_scene, row, timed  # noqa: E402
 TARGET = 0.10
 CASES = (("triangles", 1024, 10000), ("lines", 1024, 10000))
 QUICK_CASES = (("triangles", 256, 1000), ("lines", 256, 1000))
+ROUNDS = 5  # alternations per --repeat
+BUDGET_S = 20.0  # per case and path: a slow renderer (softpipe) stops after --repeat alternations past this
+BATCH = 10  # exec: scenes per timed batch
+C_EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "c-rasterizer"
+
+
+def load() -> str:
+    return "load average " + " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def cpu_seconds(pids=()) -> float:
+    """CPU time of this process and of processes `pids`, all their threads (Linux's schedstat, in nanoseconds;
+    nan where there is no /proc)."""
+    total = time.process_time()
+    for pid in pids:
+        try:
+            for task in os.listdir(f"/proc/{pid}/task"):
+                with open(f"/proc/{pid}/task/{task}/schedstat") as f:
+                    total += int(f.read().split()[0]) / 1e9
+        except OSError:
+            return float("nan")
+    return total
+
+
+def measured(fn, pids=()) -> tuple[float, float]:
+    """(wall seconds, CPU seconds of this process and `pids`) of one call of fn."""
+    cpu, wall = cpu_seconds(pids), time.perf_counter()
+    fn()
+    return time.perf_counter() - wall, cpu_seconds(pids) - cpu
+
+
+def alternate(first, second, repeat: int, most: int) -> tuple[list, list]:
+    """Call first() and second() in turn, `most` times or until BUDGET_S has passed per function (at least `repeat`
+    times); returns the values they return."""
+    a, b = [], []
+    start = time.perf_counter()
+    while len(a) < most and (len(a) < repeat or time.perf_counter() - start < 2 * BUDGET_S):
+        a.append(first())
+        b.append(second())
+    return a, b
+
+
+def best(pairs: list) -> tuple[float, float]:
+    """The least wall time and the least CPU time of (wall, CPU) pairs."""
+    return min(w for w, _ in pairs), min(c for _, c in pairs)
+
+
+def overhead(through: float, alone: float) -> str:
+    return f"{(through - alone) / alone:+.1%}"
+
+
+# ---------------------------------------------------------------------------------------------------- GL workers
 
 
 def gl_backends() -> list:
@@ -36,11 +95,12 @@ def gl_backends() -> list:
 
 def side_by_side(name: str, cases, repeat: int) -> dict:
     """Run in a fresh process per backend (its PyOpenGL platform is process-wide): the backend's renderer built here
-    directly and the same backend through its worker, rendering each scene alternately so that both see the same
-    load. Per case: best in-process time, best worker time, best transport time (a worker render minus the
-    renderer's own time inside the worker, which the worker reports with each image)."""
+    directly and the same backend through its worker, rendering each scene alternately. Per case: best in-process
+    and worker (wall, CPU) times, the best transport time (a worker render's wall time minus the renderer's own time
+    inside the worker, which the worker reports with each image), and what packing the scene's vertex data costs the
+    first time (a fresh, equal scene)."""
+    from glconform.backends.packed import pack_draws
     from glconform.backends.registry import open_backend
-    from glconform.backends.worker import pack_scene
     backend = open_backend(name)
     spec = backend.spec  # a WorkerBackend: build its renderer here as well
     os.environ.update(spec.env)
@@ -50,14 +110,18 @@ def side_by_side(name: str, cases, repeat: int) -> dict:
     try:
         for kind, size, count in cases:
             scene = random_scene(kind, size, count)
-            renderer.render(scene), backend.render(scene)  # warm-up: context resize, shader compile
-            inner, outer, transport, packing = [], [], [], []
-            for _ in range(repeat):
-                inner.append(timed(lambda: renderer.render(scene))[0])
-                outer.append(timed(lambda: backend.render(scene))[0])
-                transport.append(outer[-1] - backend.last_render_seconds)
-                packing.append(timed(lambda: pack_scene(scene))[0])
-            out[f"{kind}/{size}/{count}"] = (min(inner), min(outer), min(transport), min(packing))
+            fresh = random_scene(kind, size, count)  # equal to scene, but its arrays are not made yet
+            t_pack = timed(lambda: pack_draws(fresh.draws))[0]
+            renderer.render(scene), backend.render(scene)  # warm-up: context resize, shader compile, packing
+            transport = []
+
+            def through_worker():
+                times = measured(lambda: backend.render(scene), (backend._proc.pid,))
+                transport.append(times[0] - backend.last_render_seconds)
+                return times
+            inner, outer = alternate(lambda: measured(lambda: renderer.render(scene)), through_worker, repeat,
+                                     ROUNDS * repeat)
+            out[f"{kind}/{size}/{count}"] = (*best(inner), *best(outer), min(transport), t_pack, len(inner))
     finally:
         backend.close()
         renderer.close()
@@ -68,7 +132,7 @@ def run_in_fresh_process(name: str, quick: bool, repeat: int, env: dict | None =
     args = [sys.executable, os.path.abspath(__file__), "--in-process", name, "--repeat", str(repeat)]
     if quick:
         args.append("--quick")
-    proc = subprocess.run(args, capture_output=True, text=True, timeout=600, env=env)
+    proc = subprocess.run(args, capture_output=True, text=True, timeout=1200, env=env)
     if proc.returncode != 0:
         raise RuntimeError(proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else f"exit {proc.returncode}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
@@ -76,57 +140,128 @@ def run_in_fresh_process(name: str, quick: bool, repeat: int, env: dict | None =
 
 def report(quick: bool = False, repeat: int = 3, env: dict | None = None) -> None:
     cases = QUICK_CASES if quick else CASES
-    print(f"\n== transport: GL backends in-process vs through their worker (best of {repeat}; "
-          f"target overhead <= {TARGET:.0%} at 1024^2 x 10k) ==")
-    row("backend / scene", "in-process ms", "worker ms", "(w-in)/in", "target", "transport ms", "transport/in",
-        "of it packing")
+    print(f"\n== transport: GL backends in-process vs through their worker (best of up to {ROUNDS * repeat}, "
+          f"alternating; target overhead <= {TARGET:.0%} at 1024^2 x 10k; {load()}) ==", flush=True)
+    row("backend / scene", "in-process ms", "worker ms", "wall (w-in)/in", "CPU in ms", "CPU worker ms",
+        "CPU (w-in)/in", "target", "transport ms", "transport/in", "runs", "pack once ms")
     for name in gl_backends():
         try:
             times = run_in_fresh_process(name, quick, repeat, env)
         except Exception as e:  # noqa: BLE001 - one backend failing must not hide the others
             row(name, "unavailable", str(e)[:60])
             continue
-        for key, (t_in, t_out, t_transport, t_pack) in times.items():
-            row(f"{name} {key}", f"{t_in * 1e3:.1f}", f"{t_out * 1e3:.1f}", f"{(t_out - t_in) / t_in:+.0%}",
-                f"<= {TARGET:.0%}", f"{t_transport * 1e3:.1f}", f"{t_transport / t_in:.1%}", f"{t_pack * 1e3:.1f}")
-    print("(w-in)/in: worker time against the same renderer called in-process, both best of N, alternating in one\n"
-          " process; transport: worker time minus the renderer's own time inside the worker (packing, pipe, shared\n"
-          " memory copy); packing: the Scene's vertex tuples into arrays, which the in-process renderer does\n"
-          " too (so transport/in overstates the overhead by it))")
+        for key, (w_in, c_in, w_out, c_out, t_transport, t_pack, runs) in times.items():
+            row(f"{name} {key}", f"{w_in * 1e3:.1f}", f"{w_out * 1e3:.1f}", overhead(w_out, w_in),
+                f"{c_in * 1e3:.1f}", f"{c_out * 1e3:.1f}", overhead(c_out, c_in), f"<= {TARGET:.0%}",
+                f"{t_transport * 1e3:.2f}", f"{t_transport / w_in:.1%}", str(runs), f"{t_pack * 1e3:.1f}")
+        print(f"  ({load()})", flush=True)
+    print("(wall: best worker render against the best in-process render of the same renderer; CPU: the same for CPU\n"
+          " time, this process and the worker, all threads; transport: a worker render's wall time minus the\n"
+          " renderer's own time inside the worker (pipe, shared-memory copies, pickling the scene without its\n"
+          " vertices); pack once: making a new scene's float64 vertex arrays, paid once per scene whichever\n"
+          " backends render it, in-process or not)")
 
 
-SOFTRAST = Path(__file__).resolve().parent.parent / "examples" / "c-rasterizer" / "build" / "softrast"
+# ---------------------------------------------------------------------------------------------------- exec
 
 
-def report_exec(repeat: int = 3) -> None:
-    """The exec backend with the C example (examples/c-rasterizer) in serve mode, against the same program run once
-    on a pre-written scene file (its own read + render + write, outside glconform), and the Python side's request
-    encoding (scene_request: the JSON line) on its own."""
-    from glconform.backends.external import ExecBackend, scene_request
-    print(f"\n== transport: exec backend, examples/c-rasterizer softrast (best of {repeat}) ==")
-    if not SOFTRAST.exists():
-        row("softrast", "not built", "make -C examples/c-rasterizer")
-        return
-    row("scene", "serve ms", "program alone ms", "request JSON ms", "(serve-alone)/alone", "target")
-    for kind, size, count in CASES:
-        scene = random_scene(kind, size, count)
-        request = scene_request(scene)
-        t_json = timed(lambda: scene_request(scene), repeat)[0]
-        with tempfile.NamedTemporaryFile(suffix=".json") as f:
-            f.write(request)
-            f.flush()
+def build_softrast(build: Path) -> tuple[Path | None, str]:
+    """The C example built into `build` with make (or cc directly where make is missing); (None, why) if it can't
+    be built here."""
+    program = build / "softrast"
+    make = shutil.which("make")
+    cc = shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
+    if cc is None:
+        return None, "no C compiler (cc, gcc or clang) on PATH: apt-get install gcc make"
+    if make:
+        command = [make, "-s", "-C", str(C_EXAMPLE), f"BUILD={build}", f"CC={cc}"]
+    else:
+        build.mkdir(parents=True, exist_ok=True)
+        command = [cc, "-O2", "-std=c99", "-o", str(program), str(C_EXAMPLE / "src" / "softrast.c"),
+                   str(C_EXAMPLE / "src" / "json.c"), "-lm"]
+    proc = subprocess.run(command, capture_output=True, text=True)
+    if proc.returncode != 0:
+        return None, f"{' '.join(command[:2])} failed: {(proc.stderr.strip().splitlines() or ['?'])[-1]}"
+    return program, ""
 
-            def alone():
-                with open(f.name, "rb") as stdin:
-                    subprocess.run([str(SOFTRAST)], stdin=stdin, stdout=subprocess.DEVNULL, check=True)
-            t_alone = timed(alone, repeat)[0]  # includes process start-up (about 2 ms) and the program's JSON read
-        with ExecBackend([str(SOFTRAST)], serve=True) as backend:
+
+def spawning_cpu() -> float:
+    """CPU seconds of this process and of its children that have ended: what running a program costs."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + usage.ru_utime + usage.ru_stime
+
+
+def program_alone(program: Path, request: bytes, serve: bool, tmp: Path):
+    """A function timing the program by itself on these request bytes (a file on stdin, its output to /dev/null),
+    returning (wall, CPU) seconds per scene. Serve mode: BATCH requests through one server, less the times of a
+    server given none (its start-up); one-shot: one process for one request."""
+    many, none = tmp / "requests", tmp / "none"
+    many.write_bytes(request * (BATCH if serve else 1))
+    none.write_bytes(b"")
+
+    def run(path, *args) -> tuple[float, float]:
+        cpu, wall = spawning_cpu(), time.perf_counter()
+        with open(path, "rb") as stdin:
+            subprocess.run([str(program), *args], stdin=stdin, stdout=subprocess.DEVNULL, check=True)
+        return time.perf_counter() - wall, spawning_cpu() - cpu
+    if not serve:
+        return lambda: run(many)
+    start_wall, start_cpu = best([run(none, "--serve") for _ in range(3)])
+    return lambda: tuple((t - s) / BATCH for t, s in zip(run(many, "--serve"), (start_wall, start_cpu)))
+
+
+def through_glconform(program: Path, scene, serve: bool):
+    """The exec backend and a function timing BATCH renders of the scene with it (one server, or a process each),
+    returning (wall, CPU of this process and the server) seconds per scene."""
+    from glconform.backends.external import ExecBackend
+    backend = ExecBackend([str(program)], serve=serve)
+    backend.render(scene)  # a server starts once per run: not counted, as it is not counted alone
+
+    def run():
+        if not serve:
+            cpu, wall = spawning_cpu(), time.perf_counter()
             backend.render(scene)
-            t_serve = timed(lambda: backend.render(scene), repeat)[0]
-        row(f"softrast {kind}/{size}/{count}", f"{t_serve * 1e3:.1f}", f"{t_alone * 1e3:.1f}", f"{t_json * 1e3:.1f}",
-            f"{(t_serve - t_alone) / t_alone:+.0%}", f"<= {TARGET:.0%}")
-    print("(program alone: softrast < scene.json > /dev/null, one process; it parses the same JSON itself, so the\n"
-          " difference is glconform's side: the request JSON and decoding the reply)")
+            return time.perf_counter() - wall, spawning_cpu() - cpu
+        pids = (backend._server.proc.pid,)
+        return tuple(t / BATCH for t in measured(lambda: [backend.render(scene) for _ in range(BATCH)], pids))
+    return backend, run
+
+
+def report_exec(repeat: int = 3, quick: bool = False) -> None:
+    """The exec backend with the C example, in serve mode and one process per scene, against the program alone on
+    the same request bytes (its own reading, rendering and writing, outside glconform), alternating."""
+    from glconform.backends.external import binary_request, scene_request
+    rounds = max(repeat, 3)
+    print(f"\n== transport: exec backend, examples/c-rasterizer softrast, protocol 3 (serve: mean of {BATCH} scenes;"
+          f" best of {rounds} alternating runs; target overhead <= {TARGET:.0%} at 1024^2 x 10k; {load()}) ==",
+          flush=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        program, why = build_softrast(Path(tmp) / "build")
+        if program is None:
+            row("softrast", "not built", why)
+            return
+        row("scene / mode", "glconform ms", "alone ms", "wall (g-a)/a", "CPU glconform", "CPU alone",
+            "CPU (g-a)/a", "target", "request ms", "v2 JSON ms")
+        for kind, size, count in QUICK_CASES if quick else CASES:
+            scene = random_scene(kind, size, count)
+            request = binary_request(scene)
+            t_request = timed(lambda: binary_request(scene), BATCH)[0]
+            t_json = timed(lambda: scene_request(scene), 2)[0]
+            for serve in (True, False):
+                alone = program_alone(program, request, serve, Path(tmp))
+                backend, through = through_glconform(program, scene, serve)
+                with backend:
+                    (w_alone, c_alone), (w_through, c_through) = map(best, alternate(alone, through, rounds, rounds))
+                row(f"softrast {kind}/{size}/{count} {'serve' if serve else 'one-shot'}", f"{w_through * 1e3:.1f}",
+                    f"{w_alone * 1e3:.1f}", overhead(w_through, w_alone), f"{c_through * 1e3:.1f}",
+                    f"{c_alone * 1e3:.1f}", overhead(c_through, c_alone),
+                    f"<= {TARGET:.0%}" if serve else "(start-up)", f"{t_request * 1e3:.2f}", f"{t_json * 1e3:.1f}")
+        print(f"  ({load()})")
+    print("(alone: softrast reading the same protocol-3 request bytes from a file and writing to /dev/null; serve:\n"
+          " per request through one server, its start-up subtracted on both sides; one-shot: a process per scene,\n"
+          " start-up included on both sides, which the target does not cover. CPU: glconform's process and the\n"
+          " program. request: building the protocol-3 request (included in glconform ms); v2 JSON: the version-2\n"
+          " JSON request of the same scene, for comparison)")
 
 
 def main() -> int:
@@ -134,12 +269,14 @@ def main() -> int:
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--in-process", metavar="BACKEND", help=argparse.SUPPRESS)
+    parser.add_argument("--exec-only", action="store_true", help="only the exec backend's table")
     args = parser.parse_args()
     if args.in_process:
         print(json.dumps(side_by_side(args.in_process, QUICK_CASES if args.quick else CASES, args.repeat)))
         return 0
-    report(args.quick, args.repeat)
-    report_exec(args.repeat)
+    if not args.exec_only:
+        report(args.quick, args.repeat)
+    report_exec(args.repeat, args.quick)
     return 0
 
 

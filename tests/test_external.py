@@ -317,7 +317,7 @@ def describe_program(tmp_path: Path, body: str) -> list[str]:
 
 @pytest.mark.parametrize("output, reason", [
     ('print("hello")', "printed no JSON object"),
-    ('print(\'{"protocol": 3}\')', "protocol 3; this glconform speaks protocol 1 or 2"),
+    ('print(\'{"protocol": 4}\')', "protocol 4; this glconform speaks protocol 1, 2 or 3"),
     ('print(\'{"protocol": 1, "alpha_bits": 8}\')', "unknown field.s. alpha_bits for protocol 1"),
     ('print(\'{"protocol": 2, "subpixel_bits": 17}\')', 'subpixel_bits must be an integer 0 to 16 or "float"'),
     ('print(\'{"protocol": 1, "subpixel_bits": "float"}\')', "subpixel_bits must be an integer 0 to 24"),

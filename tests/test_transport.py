@@ -1,11 +1,17 @@
 """The worker's transport: a scene's vertex attributes reach the renderer as float64 arrays holding exactly the
-Scene's numbers, and images of every size come back whole through the shared block (which grows as needed)."""
+Scene's numbers (made once per Draw and shared), and images of every size come back whole through the shared block
+(which grows as needed), whether the renderer returns an image or draws into the block."""
 
 from __future__ import annotations
 
-import numpy as np
+import gc
+import struct
 
-from glconform.backends.worker import WorkerBackend, WorkerSpec, pack_scene, unpack_scene, vertex_array
+import numpy as np
+import pytest
+
+from glconform.backends.packed import ATTRIBUTES, PackedDraw, draw_arrays, pack_draws, vertex_array, write_payload
+from glconform.backends.worker import WorkerBackend, WorkerSpec, pack_scene, unpack_scene
 from glconform.scene import Draw, Scene
 from glconform.scene.fields import replace_checked_fields
 from glconform.scene.features import FEATURES
@@ -20,25 +26,66 @@ def _scene(width=8, height=6):
         Draw("lines", ((0.5, 0.5), (6.25, 4.75)))))
 
 
+def _doubles(values) -> bytes:
+    """The tuples' numbers as little-endian IEEE doubles, by struct (independent of numpy's conversion)."""
+    flat = [x for vertex in values for x in vertex]
+    return struct.pack(f"<{len(flat)}d", *flat)
+
+
 def test_packed_scene_holds_the_scene_numbers_exactly():
     scene = _scene()
-    bare, layout, arrays = pack_scene(scene)
-    block = bytearray(sum(a.nbytes for a in arrays))
-    offset = 0
-    for a in arrays:
-        block[offset:offset + a.nbytes] = a.tobytes()
-        offset += a.nbytes
-    got = unpack_scene(bare, layout, memoryview(block))
+    bare, layout, arrays, size = pack_scene(scene)
+    assert size == sum(a.nbytes for a in arrays) == 8 * (3 * 4 + 3 * 4 + 3 * 3 + 2 * 4)
+    block = bytearray(16 + size)
+    write_payload(arrays, block, 16)
+    got = unpack_scene(bare, layout, memoryview(block), 16)
     assert replace_checked_fields(got, draws=()) == replace_checked_fields(scene, draws=())
     for mine, theirs in zip(got.draws, scene.draws):
         assert mine.mode == theirs.mode and mine.is_line == theirs.is_line
-        for name in ("positions", "colors", "normals"):
+        for name, _ in ATTRIBUTES:
             want = getattr(theirs, name)
             if want is None:
                 assert getattr(mine, name) is None
             else:  # bit for bit, -0.0 and denormal-range values included
                 assert getattr(mine, name).dtype == np.float64
-                assert getattr(mine, name).tobytes() == np.array(want, dtype=np.float64).tobytes()
+                assert getattr(mine, name).tobytes() == _doubles(want)
+
+
+def test_layout_is_draw_after_draw_positions_colors_normals_without_gaps():
+    layout, _, size = pack_draws(_scene().draws)
+    # triangles: 3 positions (96 bytes) at 0, 3 colours at 96, 3 normals (72 bytes) at 192; the line's 2 positions
+    # at 264, no colours or normals.
+    assert layout == [("triangles", 3, [(0, 4), (96, 4), (192, 3)]), ("lines", 2, [(264, 4), None, None])]
+    assert size == 264 + 64
+
+
+def test_unpacked_arrays_are_read_only_views_of_the_buffer():
+    scene = _scene()
+    bare, layout, arrays, size = pack_scene(scene)
+    block = bytearray(size)
+    write_payload(arrays, block)
+    got = unpack_scene(bare, layout, memoryview(block))
+    positions = got.draws[0].positions
+    assert not positions.flags.writeable
+    block[0:8] = struct.pack("<d", 42.0)  # a view, not a copy: the renderer reads the block itself
+    assert positions[0, 0] == 42.0
+
+
+def test_a_draws_arrays_are_made_once_shared_read_only_and_dropped_with_it():
+    draw = Draw("lines", ((0.5, 0.5), (6.25, 4.75)), ((1, 0, 0, 1), (0, 1, 0, 1)))
+    first = draw_arrays(draw)
+    assert draw_arrays(draw)[0] is first[0] and first[2] is None
+    assert first[0].tolist() == [[0.5, 0.5, 0.0, 1.0], [6.25, 4.75, 0.0, 1.0]]
+    with pytest.raises(ValueError, match="read-only"):
+        first[1][0, 0] = 2.0
+    import glconform.backends.packed as packed
+    key = id(draw)
+    assert key in packed._ARRAYS
+    del draw, first
+    gc.collect()
+    assert key not in packed._ARRAYS  # the cache does not keep dead scenes' vertices
+    packed_draw = PackedDraw("lines", np.zeros((2, 4)))
+    assert draw_arrays(packed_draw)[0] is packed_draw.positions
 
 
 def test_vertex_array_falls_back_for_ragged_input():
@@ -64,19 +111,31 @@ class EchoRenderer:
         return image
 
 
-def test_images_of_growing_and_shrinking_size_come_back_whole():
-    backend = WorkerBackend(WorkerSpec(name="echo", renderer=f"{__name__}:EchoRenderer", scene_timeout=30))
+class EchoIntoRenderer(EchoRenderer):
+    """The same image, drawn into the worker's block (render's `out`), as the GL renderers do."""
+
+    def render(self, scene, out=None):
+        out[...] = super().render(scene)
+        return out
+
+
+@pytest.mark.parametrize("renderer", [EchoRenderer, EchoIntoRenderer])
+def test_images_of_growing_and_shrinking_size_come_back_whole(renderer):
+    backend = WorkerBackend(WorkerSpec(name="echo", renderer=f"{__name__}:{renderer.__name__}", scene_timeout=30))
     try:
-        for width, height in ((8, 6), (300, 200), (5, 3), (640, 480)):
+        for width, height in ((8, 6), (300, 200), (5, 3), (640, 480), (7, 7)):
             scene = _scene(width, height)
             image = backend.render(scene)
-            want = EchoRenderer().render(unpack_scene(*_through_bytes(scene)))
+            want = EchoRenderer().render(_through_bytes(scene))
             assert image.shape == (height, width, 4) and np.array_equal(image, want)
+            assert image.flags.owndata  # a copy: the next render reuses the block
         assert backend.restarts == 0
     finally:
         backend.close()
 
 
 def _through_bytes(scene):
-    bare, layout, arrays = pack_scene(scene)
-    return bare, layout, memoryview(b"".join(a.tobytes() for a in arrays))
+    bare, layout, arrays, size = pack_scene(scene)
+    block = bytearray(size)
+    write_payload(arrays, block)
+    return unpack_scene(bare, layout, memoryview(block))

@@ -1,9 +1,13 @@
 /*
- * softrast: a small software rasterizer that speaks the glconform adapter protocol, version 1.
+ * softrast: a small software rasterizer that speaks the glconform adapter protocol, version 3.
  *
  *   softrast [--no-serve] --describe   print what it is (JSON)
- *   softrast < scene.json > image      render one scene; the image is raw RGBA8 with a GLCR header
- *   softrast --serve                   one scene JSON per line in, one length-prefixed image per scene out
+ *   softrast < request > image         render one scene; the image is raw RGBA8 with a GLCR header
+ *   softrast --serve                   one request after another in, one length-prefixed image per request out
+ *
+ * A request is a version-3 request (a one-line JSON header naming where each vertex array lies in the binary
+ * payload that follows it: docs/adapter-protocol.md section 3) or, as in versions 1 and 2, a scene's JSON with its
+ * vertex arrays inline (so `softrast < scene.json` works on glconform's scene files).
  *
  * It makes the choices small rasterizers commonly make, not the ones GL's rules require:
  *   - vertices are snapped to 1/16 pixel (round to nearest), then
@@ -25,6 +29,7 @@
 #define SNAP 16.0          /* 4 subpixel bits */
 #define MAX_SIZE 8192
 #define GUARD 1048576.0    /* |window coordinate| beyond which a vertex's primitives are dropped */
+#define MAX_PAYLOAD 2147483648.0 /* bytes of binary payload accepted in one request */
 
 typedef struct { double m[4][4]; } Mat4;
 typedef struct { double x, y; int ok; double c[4]; } Vertex; /* window coordinates, colour */
@@ -34,6 +39,9 @@ typedef struct {
     uint8_t *pixels; /* RGBA8, row 0 = bottom row */
 } Target;
 
+/* The binary payload of a version-3 request (size 0 for a JSON-only request). */
+typedef struct { const uint8_t *data; size_t size; } Payload;
+
 static char error[512];
 
 static int bad(const char *field, const char *expected) {
@@ -42,9 +50,10 @@ static int bad(const char *field, const char *expected) {
 }
 
 static const char *DESCRIBE =
-    "{\"protocol\": 1, \"name\": \"softrast\", \"vendor\": \"glconform examples\","
-    " \"renderer\": \"softrast (C; Bresenham lines, inclusive float edge functions)\", \"version\": \"1.0\","
-    " \"subpixel_bits\": 4, \"features\": [\"lines\", \"triangles\", \"flat_shading\", \"additive_blend\"],"
+    "{\"protocol\": 3, \"name\": \"softrast\", \"vendor\": \"glconform examples\","
+    " \"renderer\": \"softrast (C; Bresenham lines, inclusive float edge functions)\", \"version\": \"1.1\","
+    " \"subpixel_bits\": 4, \"alpha_bits\": 8,"
+    " \"features\": [\"lines\", \"line_loops\", \"triangles\", \"flat_shading\", \"additive_blend\"],"
     " \"serve\": %s}\n";
 
 /* ------------------------------------------------------------------------------------------------ scene reading */
@@ -74,6 +83,56 @@ static int get_matrix(const JsonValue *scene, const char *key, Mat4 *out) {
     for (int r = 0; r < 4; r++)
         if (v->items[r].type != JSON_ARRAY || v->items[r].count != 4 || get_vector(&v->items[r], out->m[r], 4, none))
             return bad(key, "4 rows of 4 numbers");
+    return 0;
+}
+
+/* An integer-valued number in [lo, hi]. */
+static int get_integer(const JsonValue *v, double lo, double hi, double *out) {
+    return get_number(v, out) || *out != floor(*out) || *out < lo || *out > hi ? -1 : 0;
+}
+
+/* IEEE 754 binary64, little-endian, whatever this machine's byte order. */
+static double f64le(const uint8_t *p) {
+    uint64_t u = 0;
+    for (int i = 7; i >= 0; i--) u = u << 8 | p[i];
+    double d;
+    memcpy(&d, &u, sizeof d);
+    return d;
+}
+
+/* A version-3 array descriptor {"offset": B, "type": "float64", "components": C} for count vertices: on success
+ * *out is the attribute's first byte in the payload. Each problem names its field. */
+static int get_binary(const JsonValue *desc, const char *name, size_t index, size_t count, size_t components,
+                      const Payload *payload, const uint8_t **out) {
+    char field[96], expected[160];
+    double offset, c;
+    snprintf(field, sizeof field, "draws[%zu].%s", index, name);
+    if (desc->type != JSON_OBJECT) return bad(field, "a list of vectors or an array descriptor");
+    snprintf(field, sizeof field, "draws[%zu].%s.type", index, name);
+    const JsonValue *type = json_get(desc, "type");
+    if (!type || type->type != JSON_STRING || strcmp(type->string, "float64") != 0) return bad(field, "\"float64\"");
+    snprintf(field, sizeof field, "draws[%zu].%s.components", index, name);
+    snprintf(expected, sizeof expected, "%zu", components);
+    if (get_number(json_get(desc, "components"), &c) || c != (double)components) return bad(field, expected);
+    snprintf(field, sizeof field, "draws[%zu].%s.offset", index, name);
+    if (get_integer(json_get(desc, "offset"), 0, MAX_PAYLOAD, &offset) || fmod(offset, 8) != 0)
+        return bad(field, "a byte offset, a multiple of 8");
+    size_t bytes = count * components * 8;
+    if ((size_t)offset > payload->size || bytes > payload->size - (size_t)offset) {
+        snprintf(expected, sizeof expected, "%zu vertices x %zu float64 from byte %.0f within the payload's %zu "
+                 "bytes", count, components, offset, payload->size);
+        return bad(field, expected);
+    }
+    *out = payload->data + (size_t)offset;
+    return 0;
+}
+
+/* components numbers of vertex i from a binary attribute, padded from pad[] to 4; all must be finite. */
+static int binary_vector(const uint8_t *at, size_t i, size_t components, double *out, const double *pad) {
+    for (size_t k = 0; k < 4; k++) {
+        out[k] = k < components ? f64le(at + 8 * (i * components + k)) : pad[k];
+        if (!isfinite(out[k])) return -1;
+    }
     return 0;
 }
 
@@ -143,37 +202,59 @@ static void draw_triangle(Target *t, const Vertex *v0, const Vertex *v1, const V
     }
 }
 
-static int draw_call(Target *t, const JsonValue *draw, const Mat4 *mvp, size_t index) {
+/* The vertex count of a draw: its "count" (version 3), else the length of its inline positions list. */
+static int vertex_count(const JsonValue *draw, const JsonValue *pos, size_t index, size_t *n) {
     char field[64];
-    const JsonValue *mode = json_get(draw, "mode"), *pos = json_get(draw, "positions"), *col = json_get(draw, "colors");
-    snprintf(field, sizeof field, "draws[%zu].mode", index);
-    if (!mode || mode->type != JSON_STRING) return bad(field, "a draw mode string");
+    double count;
+    if (pos && pos->type == JSON_ARRAY) {
+        *n = pos->count;
+        snprintf(field, sizeof field, "draws[%zu].positions", index);
+        return *n ? 0 : bad(field, "a list of positions");
+    }
+    snprintf(field, sizeof field, "draws[%zu].count", index);
+    if (get_integer(json_get(draw, "count"), 1, MAX_PAYLOAD / 32, &count)) return bad(field, "a vertex count, 1 or more");
+    *n = (size_t)count;
+    return 0;
+}
+
+/* Window coordinates and colours of a draw's vertices, from inline JSON lists or the binary payload. */
+static int read_vertices(Target *t, const JsonValue *draw, const Mat4 *mvp, size_t index, const Payload *payload,
+                         Vertex **vertices, size_t *count) {
+    char field[64];
+    const JsonValue *pos = json_get(draw, "positions"), *col = json_get(draw, "colors"), *nor = json_get(draw, "normals");
+    const uint8_t *pos_bin = NULL, *col_bin = NULL, *nor_bin = NULL;
+    size_t n;
+    if (vertex_count(draw, pos, index, &n)) return -1;
     snprintf(field, sizeof field, "draws[%zu].positions", index);
-    if (!pos || pos->type != JSON_ARRAY || pos->count == 0) return bad(field, "a list of positions");
-    if (col && col->type != JSON_NULL && (col->type != JSON_ARRAY || col->count != pos->count)) {
+    if (!pos || (pos->type != JSON_ARRAY && get_binary(pos, "positions", index, n, 4, payload, &pos_bin))) {
+        return pos ? -1 : bad(field, "a list of positions or an array descriptor");
+    }
+    if (col && col->type != JSON_NULL && col->type != JSON_ARRAY && get_binary(col, "colors", index, n, 4, payload, &col_bin))
+        return -1;
+    if (col && col->type == JSON_ARRAY && col->count != n) {
         snprintf(field, sizeof field, "draws[%zu].colors", index);
         return bad(field, "null or one RGBA colour per vertex");
     }
-    size_t n = pos->count;
+    /* Normals are not used (no lighting), but a descriptor that points outside the payload is still an error. */
+    if (nor && nor->type == JSON_OBJECT && get_binary(nor, "normals", index, n, 3, payload, &nor_bin)) return -1;
     Vertex *v = calloc(n, sizeof *v);
     if (!v) { snprintf(error, sizeof error, "out of memory"); return -1; }
     static const double pad_pos[4] = {0, 0, 0, 1}, pad_col[4] = {1, 1, 1, 1};
     for (size_t i = 0; i < n; i++) {
         double p[4], clip[4];
-        if (get_vector(&pos->items[i], p, 4, pad_pos)) {
+        if (pos_bin ? binary_vector(pos_bin, i, 4, p, pad_pos) : get_vector(&pos->items[i], p, 4, pad_pos)) {
             snprintf(field, sizeof field, "draws[%zu].positions[%zu]", index, i);
             free(v);
-            return bad(field, "2 to 4 numbers");
+            return bad(field, pos_bin ? "finite numbers" : "2 to 4 numbers");
         }
-        if (col && col->type == JSON_ARRAY) {
-            if (get_vector(&col->items[i], v[i].c, 4, pad_col) || col->items[i].count < 3) {
-                snprintf(field, sizeof field, "draws[%zu].colors[%zu]", index, i);
-                free(v);
-                return bad(field, "3 or 4 numbers");
-            }
-        } else {
-            memcpy(v[i].c, pad_col, sizeof v[i].c);
+        if (col_bin ? binary_vector(col_bin, i, 4, v[i].c, pad_col)
+                    : col && col->type == JSON_ARRAY
+                      && (get_vector(&col->items[i], v[i].c, 4, pad_col) || col->items[i].count < 3)) {
+            snprintf(field, sizeof field, "draws[%zu].colors[%zu]", index, i);
+            free(v);
+            return bad(field, col_bin ? "finite numbers" : "3 or 4 numbers");
         }
+        if (!col_bin && !(col && col->type == JSON_ARRAY)) memcpy(v[i].c, pad_col, sizeof v[i].c);
         transform(mvp, p, clip);
         v[i].ok = clip[3] > 0;
         if (v[i].ok) {
@@ -184,6 +265,19 @@ static int draw_call(Target *t, const JsonValue *draw, const Mat4 *mvp, size_t i
             v[i].ok = fabs(v[i].x) < GUARD && fabs(v[i].y) < GUARD;
         }
     }
+    *vertices = v;
+    *count = n;
+    return 0;
+}
+
+static int draw_call(Target *t, const JsonValue *draw, const Mat4 *mvp, size_t index, const Payload *payload) {
+    char field[64];
+    const JsonValue *mode = json_get(draw, "mode");
+    snprintf(field, sizeof field, "draws[%zu].mode", index);
+    if (!mode || mode->type != JSON_STRING) return bad(field, "a draw mode string");
+    Vertex *v;
+    size_t n;
+    if (read_vertices(t, draw, mvp, index, payload, &v, &n)) return -1;
     const char *m = mode->string;
     if (strcmp(m, "lines") == 0) {
         for (size_t i = 0; i + 1 < n; i += 2) draw_line(t, &v[i], &v[i + 1]);
@@ -207,15 +301,11 @@ static int draw_call(Target *t, const JsonValue *draw, const Mat4 *mvp, size_t i
     return 0;
 }
 
-/* Render one scene; on success the caller owns t->pixels. */
-static int render(const char *text, size_t len, Target *t) {
-    JsonValue scene;
-    char jerr[256];
+/* Render one parsed scene (header), its vertex arrays inline or in the payload; on success the caller owns
+ * t->pixels. */
+static int render(const JsonValue *scene_value, const Payload *payload, Target *t) {
+    const JsonValue scene = *scene_value;
     memset(t, 0, sizeof *t);
-    if (json_parse(text, len, &scene, jerr, sizeof jerr)) {
-        snprintf(error, sizeof error, "scene is not valid JSON: %s", jerr);
-        return -1;
-    }
     int rc = -1;
     double w, h, clear[4];
     static const double pad_col[4] = {0, 0, 0, 1};
@@ -242,12 +332,27 @@ static int render(const char *text, size_t len, Target *t) {
     for (size_t i = 0; i < (size_t)t->width * t->height; i++) plot(t, (int)(i % t->width), (int)(i / t->width), clear);
     t->additive = blend && blend->type == JSON_STRING && strcmp(blend->string, "additive") == 0;
     for (size_t i = 0; i < draws->count; i++)
-        if (draw_call(t, &draws->items[i], &mvp, i)) goto done;
+        if (draw_call(t, &draws->items[i], &mvp, i, payload)) goto done;
     rc = 0;
 done:
     if (rc) { free(t->pixels); t->pixels = NULL; }
-    json_free(&scene);
     return rc;
+}
+
+static int parse(const char *text, size_t len, JsonValue *scene) {
+    char jerr[256];
+    if (json_parse(text, len, scene, jerr, sizeof jerr) == 0) return 0;
+    snprintf(error, sizeof error, "scene is not valid JSON: %s", jerr);
+    return -1;
+}
+
+/* The header's payload_bytes (version 3), or 0 when it has none (a JSON-only request). */
+static int payload_size(const JsonValue *scene, size_t *size) {
+    const JsonValue *v = json_get(scene, "payload_bytes");
+    double bytes = 0;
+    if (v && get_integer(v, 0, MAX_PAYLOAD, &bytes)) return bad("payload_bytes", "an integer 0 to 2147483648");
+    *size = (size_t)bytes;
+    return 0;
 }
 
 /* ------------------------------------------------------------------------------------------------ protocol */
@@ -296,13 +401,15 @@ static char *read_all(FILE *f, size_t *len) {
     return buf;
 }
 
+/* Serve mode: each request is a header line, then payload_bytes bytes of payload (none for a JSON-only request).
+ * A bad request gets an error reply; a payload cut short by the end of input gets one too, and ends the server. */
 static int serve(void) {
     char *line = NULL;
     size_t cap = 0;
     for (;;) {
-        size_t len = 0;
+        size_t len = 0, size = 0;
         int c;
-        /* Read one request line of any length. */
+        /* Read one header line of any length. */
         while ((c = getchar()) != EOF && c != '\n') {
             if (len + 1 >= cap) {
                 char *bigger = realloc(line, cap = cap ? cap * 2 : 1 << 16);
@@ -312,14 +419,65 @@ static int serve(void) {
             line[len++] = (char)c;
         }
         if (c == EOF && len == 0) break;
-        Target t;
-        int failed = render(line ? line : "", len, &t) ? write_error(error) : write_image(&t, 1);
+        JsonValue scene;
+        uint8_t *data = NULL;
+        Target t = {0};
+        int failed = parse(line ? line : "", len, &scene), lost = 0;
+        if (!failed) {
+            /* Without a valid size the next request's start is unknown: reply, then stop serving. */
+            lost = failed = payload_size(&scene, &size);
+            if (!failed && size && !(data = malloc(size)))
+                lost = failed = bad("payload_bytes", "a payload that fits in memory");
+            size_t got = failed || !size ? 0 : fread(data, 1, size, stdin);
+            if (!failed && got < size) {
+                snprintf(error, sizeof error, "scene field payload_bytes: %zu announced, the input ended after %zu",
+                         size, got);
+                lost = failed = -1;
+            }
+            Payload payload = {data, size};
+            if (!failed) failed = render(&scene, &payload, &t);
+            json_free(&scene);
+        }
+        failed = failed ? write_error(error) : write_image(&t, 1);
         free(t.pixels);
+        free(data);
         if (failed) { fprintf(stderr, "softrast: cannot write the reply\n"); free(line); return 1; }
+        if (lost) { fprintf(stderr, "softrast: %s; stopping\n", error); free(line); return 1; }
         if (c == EOF) break;
     }
     free(line);
     return 0;
+}
+
+/* One scene on stdin: a version-3 request (the header line says payload_bytes; the rest of the input is exactly
+ * the payload) or a JSON scene, on one line or many. */
+static int render_input(const char *text, size_t len, Target *t) {
+    const char *newline = memchr(text, '\n', len);
+    JsonValue scene;
+    size_t size = 0;
+    if (newline && parse(text, (size_t)(newline - text), &scene) == 0) {
+        if (json_get(&scene, "payload_bytes")) {
+            size_t rest = len - (size_t)(newline + 1 - text);
+            int rc = payload_size(&scene, &size);
+            if (rc == 0 && rest != size) {
+                snprintf(error, sizeof error, "scene field payload_bytes: %zu announced, %zu bytes follow the "
+                         "header line", size, rest);
+                rc = -1;
+            }
+            if (rc == 0) {
+                Payload payload = {(const uint8_t *)newline + 1, size};
+                rc = render(&scene, &payload, t);
+            }
+            json_free(&scene);
+            return rc;
+        }
+        json_free(&scene);
+    }
+    if (parse(text, len, &scene)) return -1;
+    Payload none = {NULL, 0};
+    int rc = render(&scene, &none, t);
+    json_free(&scene);
+    return rc;
 }
 
 int main(int argc, char **argv) {
@@ -340,7 +498,7 @@ int main(int argc, char **argv) {
     char *text = read_all(stdin, &len);
     if (!text) { fprintf(stderr, "softrast: out of memory\n"); return 1; }
     Target t;
-    if (render(text, len, &t)) { fprintf(stderr, "softrast: %s\n", error); free(text); return 1; }
+    if (render_input(text, len, &t)) { fprintf(stderr, "softrast: %s\n", error); free(text); return 1; }
     int rc = write_image(&t, 0) ? 1 : 0;
     if (rc) fprintf(stderr, "softrast: cannot write the image\n");
     free(t.pixels);

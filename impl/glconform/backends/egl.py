@@ -215,11 +215,12 @@ class EGLRenderer:
         return {**self._strings, "features": sorted(FIXED_FUNCTION_FEATURES),
                 "notes": "EGL surfaceless compatibility context, framebuffer object, fixed-function pipeline"}
 
-    def render(self, scene):
+    def render(self, scene, out=None):
+        """Draw and read the pixels into `out` ((H, W, 4) uint8; None: a new array), which is returned."""
         if max(scene.width, scene.height) > self._max:
             raise BackendError(f"scene is {scene.width}x{scene.height}; GL_MAX_RENDERBUFFER_SIZE is {self._max}")
         self._resize(scene.width, scene.height)
-        return draw_scene(scene)
+        return draw_scene(scene, out)
 
     def close(self) -> None:
         if self._ctx is not None:

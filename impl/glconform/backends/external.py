@@ -1,8 +1,9 @@
-"""The process adapter: any executable that speaks the glconform adapter protocol (version 2; version 1 is still
-accepted) is a backend.
+"""The process adapter: any executable that speaks the glconform adapter protocol (version 3; versions 1 and 2 are
+still accepted) is a backend.
 
 The protocol is specified in docs/adapter-protocol.md. In short: the scene goes to the program's stdin as JSON (the
-shipped schema), one image comes back on stdout (PNG, or raw RGBA8 after a 16-byte `GLCR` header, rows bottom-up);
+shipped schema; version 3: a one-line JSON header without the vertex arrays, then the arrays as little-endian float64
+bytes), one image comes back on stdout (PNG, or raw RGBA8 after a 16-byte `GLCR` header, rows bottom-up);
 `PROGRAM --describe` prints what the program is; `PROGRAM --serve` renders many scenes in one process, one JSON line
 in, one length-prefixed reply out. Every way a program can misbehave becomes a BackendError that quotes its stderr.
 Nothing goes through a shell: the command is always an argument list.
@@ -10,9 +11,11 @@ Nothing goes through a shell: the command is always an argument list.
 
 from __future__ import annotations
 
+import fcntl
 import json
 import math
 import os
+import select
 import selectors
 import signal
 import struct
@@ -28,12 +31,16 @@ import numpy as np
 
 from ..scene import Scene, scene_to_dict
 from ..scene.features import FEATURES, IMPLIED_BY_V1
+from ..scene.fields import replace_checked_fields
 from ..scene.model import MAX_VIEWPORT
 from .base import BackendError, BackendInfo, BackendUnavailable, Unsupported, check_image
+from .packed import ATTRIBUTES, pack_draws
 
-PROTOCOL_VERSION = 2
-PROTOCOLS = (1, 2)           # the versions this glconform speaks; a describe without "protocol" is version 1
-SUBPIXEL_FLOAT = "float"     # protocol 2: positions are not snapped (BackendInfo.subpixel_bits None)
+PROTOCOL_VERSION = 3
+PROTOCOLS = (1, 2, 3)        # the versions this glconform speaks; a describe without "protocol" is version 1
+BINARY_PROTOCOL = 3          # from this version on, requests carry the vertex arrays as binary payload
+PAYLOAD_TYPE = "float64"     # protocol 3: IEEE 754 binary64, little-endian (the Scene's numbers exactly)
+SUBPIXEL_FLOAT = "float"     # protocol 2 on: positions are not snapped (BackendInfo.subpixel_bits None)
 
 RAW_MAGIC = b"GLCR"          # raw RGBA8 image: magic, uint32 version, uint32 width, uint32 height (little-endian)
 RAW_HEADER = struct.Struct("<4sIII")
@@ -51,7 +58,8 @@ STDERR_TAIL_CHARS = 2000
 
 DESCRIBE_FIELDS_V1 = ("protocol", "name", "vendor", "renderer", "version", "subpixel_bits", "features", "serve",
                       "notes")
-DESCRIBE_FIELDS = {1: DESCRIBE_FIELDS_V1, 2: DESCRIBE_FIELDS_V1 + ("alpha_bits",)}
+DESCRIBE_FIELDS = {1: DESCRIBE_FIELDS_V1, 2: DESCRIBE_FIELDS_V1 + ("alpha_bits",), 3: DESCRIBE_FIELDS_V1 + ("alpha_bits",)}
+PIPE_BYTES = 1 << 20         # a server's pipes are enlarged to this (Linux's default limit): fewer wake-ups per image
 
 
 def stderr_tail(data: bytes) -> str:
@@ -78,6 +86,20 @@ def scene_request(scene: Scene) -> bytes:
     """The scene as one line of compact JSON, in canonical form (every vector at full size, every field present):
     a Scene is validated and normalized when it is made (scene.fields.Validated), so its dict is canonical already."""
     return json.dumps(scene_to_dict(scene), separators=(",", ":"), allow_nan=False).encode("utf-8") + b"\n"
+
+
+def binary_request(scene: Scene) -> bytes:
+    """Protocol 3's request: the scene's JSON without its vertex arrays as one line (each draw's attributes replaced
+    by their places in the payload), then the payload: the arrays as little-endian float64 (backends.packed's
+    layout, made once per Draw, so no per-vertex Python here)."""
+    layout, arrays, size = pack_draws(scene.draws)
+    header = scene_to_dict(replace_checked_fields(scene, draws=()))
+    header["draws"] = [{"mode": mode, "count": count, **{
+        name: None if place is None else {"offset": place[0], "type": PAYLOAD_TYPE, "components": place[1]}
+        for (name, _), place in zip(ATTRIBUTES, places)}} for mode, count, places in layout]
+    header["payload_bytes"] = size
+    line = json.dumps(header, separators=(",", ":"), allow_nan=False).encode("utf-8") + b"\n"
+    return b"".join([line, *(a.astype("<f8", copy=False).data for a in arrays)])
 
 
 # ---------------------------------------------------------------------------------------------------- images
@@ -133,32 +155,37 @@ def _decode_raw(data: bytes, scene: Scene) -> np.ndarray:
         raise BackendError(f"truncated GLCR image: {got} of {want} pixel bytes ({width}x{height} RGBA8)")
     if got > want:
         raise BackendError(f"{got - want} bytes after the GLCR image's {want} pixel bytes")
-    # Rows are bottom-up on the wire, as in glconform's arrays: no flip.
-    return np.frombuffer(data, np.uint8, want, RAW_HEADER.size).reshape(height, width, 4).copy()
+    # Rows are bottom-up on the wire, as in glconform's arrays: no flip. A served reply's buffer is ours: no copy.
+    image = np.frombuffer(data, np.uint8, want, RAW_HEADER.size).reshape(height, width, 4)
+    return image if image.flags.writeable else image.copy()
 
 
-def decode_image(data: bytes, scene: Scene, who: str) -> np.ndarray:
-    """Turn a program's output (PNG, GLCR raw image, GLCE error reply or GLCU unsupported reply) into an image of
-    the scene's size; GLCU raises Unsupported (a skip)."""
-    if not data:
+def decode_image(data, scene: Scene, who: str) -> np.ndarray:
+    """Turn a program's output (bytes, or a served reply's uint8 buffer: PNG, GLCR raw image, GLCE error reply or
+    GLCU unsupported reply) into an image of the scene's size; GLCU raises Unsupported (a skip)."""
+    if not len(data):
         raise BackendError(f"{who} wrote no image (0 bytes)")
-    if data.startswith(UNSUPPORTED_MAGIC):
-        reason = data[len(UNSUPPORTED_MAGIC):].decode("utf-8", errors="replace").strip() or "(no reason given)"
+    head = bytes(data[:24])
+    if head.startswith(UNSUPPORTED_MAGIC):
+        reason = _text(data, len(UNSUPPORTED_MAGIC)) or "(no reason given)"
         raise Unsupported(f"{who}: {reason}")
-    if data.startswith(ERROR_MAGIC):
-        message = data[len(ERROR_MAGIC):].decode("utf-8", errors="replace").strip() or "(no message)"
-        raise BackendError(f"{who} reported an error: {message}")
+    if head.startswith(ERROR_MAGIC):
+        raise BackendError(f"{who} reported an error: {_text(data, len(ERROR_MAGIC)) or '(no message)'}")
     try:
-        if data.startswith(RAW_MAGIC):
+        if head.startswith(RAW_MAGIC):
             image = _decode_raw(data, scene)
-        elif data.startswith(PNG_SIGNATURE):
-            image = _decode_png(data)
+        elif head.startswith(PNG_SIGNATURE):
+            image = _decode_png(bytes(data))
         else:
-            raise BackendError(f"not an image: output starts with {data[:24]!r} "
+            raise BackendError(f"not an image: output starts with {head!r} "
                                f"(expected a PNG, a GLCR raw image or a GLCE error reply)")
     except BackendError as e:
         raise BackendError(f"{who}: {e}") from None
     return check_image(image, scene, who)
+
+
+def _text(data, start: int) -> str:
+    return bytes(data[start:]).decode("utf-8", errors="replace").strip()
 
 
 def max_reply_bytes(scene: Scene) -> int:
@@ -199,6 +226,7 @@ def run_once(argv: list[str], stdin: bytes, timeout: float,
     program writes (stderr: only the last STDERR_KEEP bytes are kept)."""
     proc = subprocess.Popen(argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             start_new_session=True)
+    _enlarge_pipes(proc)
     try:
         out, err = _bounded_exchange(proc, stdin, time.monotonic() + timeout, limit)
         return proc.returncode, out, err
@@ -291,6 +319,22 @@ class _StderrCollector(threading.Thread):
             return bytes(self.data[-keep:]) if keep > 0 else b""
 
 
+def _enlarge_pipes(proc: subprocess.Popen) -> None:
+    """Grow the request and reply pipes from 64 KiB to PIPE_BYTES (Linux; elsewhere, or past the system's limit,
+    they stay as they are): a megabyte image then crosses in a few wake-ups of each side instead of dozens."""
+    for stream in (proc.stdin, proc.stdout):
+        try:
+            fcntl.fcntl(stream.fileno(), getattr(fcntl, "F_SETPIPE_SZ"), PIPE_BYTES)
+        except (AttributeError, OSError):
+            pass
+
+
+def _available(fd: int) -> int:
+    """How many bytes (up to PIPE_BYTES) could be read from `fd` at once without waiting, 0 at end of file: what a
+    server wrote past its reply. They are read and dropped, since the server is restarted for them."""
+    return len(os.read(fd, PIPE_BYTES)) if select.select([fd], [], [], 0)[0] else 0
+
+
 class ServerDied(Exception):
     """The server exited, was killed or desynchronized; it must be restarted for the next scene."""
 
@@ -314,30 +358,25 @@ class _Server:
         self.stderr = _StderrCollector(self.proc.stderr)
         self.stderr.start()
         os.set_blocking(self.proc.stdin.fileno(), False)
+        _enlarge_pipes(self.proc)
 
     def alive(self) -> bool:
         return self.proc.poll() is None
 
-    def exchange(self, request: bytes, timeout: float, limit: int) -> bytes:
-        """Send one request line, return the reply payload. Raises ProgramTimeout or ServerDied(reason)."""
+    def exchange(self, request: bytes, timeout: float, limit: int) -> np.ndarray:
+        """Send one request, return the reply payload (uint8). Raises ProgramTimeout or ServerDied(reason). The
+        payload is read straight into a new buffer of the announced size, which a raw image then keeps as its
+        pixels: no re-copying of a growing buffer, no zero-filling, no copy of the image."""
         deadline = time.monotonic() + timeout
         stdin, stdout = self.proc.stdin.fileno(), self.proc.stdout.fileno()
         pending = memoryview(request)
-        received = bytearray()
-        need: int | None = None  # total bytes of prefix + payload, once the prefix is in
+        head = bytearray()  # the reply's first bytes, until the length prefix is in
+        payload: np.ndarray | None = None
+        got = 0  # payload bytes received
         with selectors.DefaultSelector() as sel:
             sel.register(stdin, selectors.EVENT_WRITE)
             sel.register(stdout, selectors.EVENT_READ)
-            while True:
-                if need is None and len(received) >= REPLY_LENGTH.size:
-                    length = REPLY_LENGTH.unpack_from(received)[0]
-                    if length > limit:
-                        raise ServerDied(f"sent a length prefix of {length} bytes, more than any image of this "
-                                         f"scene ({limit}): not a length-prefixed reply (it starts with "
-                                         f"{bytes(received[:16])!r})")
-                    need = REPLY_LENGTH.size + length
-                if need is not None and len(received) >= need and not pending:
-                    break
+            while pending or payload is None or got < len(payload):
                 left = deadline - time.monotonic()
                 if left <= 0:
                     raise ProgramTimeout(b"")
@@ -346,20 +385,46 @@ class _Server:
                         try:
                             pending = pending[os.write(stdin, pending):]
                         except OSError:  # EPIPE: it closed stdin or exited
-                            raise self._died("closed its stdin before reading the request", not received) from None
+                            raise self._died("closed its stdin before reading the request", not head) from None
                         if not pending:
                             sel.unregister(stdin)
-                    else:
-                        chunk = os.read(stdout, 1 << 20)
+                        continue
+                    if payload is None:
+                        chunk = os.read(stdout, PIPE_BYTES)
                         if not chunk:
-                            got = f"{len(received)} of {need}" if need is not None else f"{len(received)}"
-                            raise self._died(f"closed its stdout after {got} reply bytes", not received)
-                        received += chunk
+                            raise self._died(f"closed its stdout after {len(head)} reply bytes", not head)
+                        head += chunk
+                        if len(head) < REPLY_LENGTH.size:
+                            continue
+                        payload = self._payload_buffer(head, limit)
+                        got = len(head) - REPLY_LENGTH.size
+                    else:
+                        n = os.readv(stdout, [payload[got:]])
+                        if not n:
+                            raise self._died(f"closed its stdout after {REPLY_LENGTH.size + got} of "
+                                             f"{REPLY_LENGTH.size + len(payload)} reply bytes", False)
+                        got += n
+                    if got >= len(payload):
+                        sel.unregister(stdout)
         self.exchanges += 1
-        if len(received) > need:
-            raise ServerDied(f"wrote {len(received) - need} bytes more than its "
-                             f"{need - REPLY_LENGTH.size}-byte reply announced")
-        return bytes(received[REPLY_LENGTH.size:need])
+        extra = _available(stdout)
+        if extra:
+            raise ServerDied(f"wrote {extra} bytes more than its {len(payload)}-byte reply announced")
+        return payload
+
+    @staticmethod
+    def _payload_buffer(head: bytearray, limit: int) -> np.ndarray:
+        """A buffer of the announced length holding the payload bytes that came with the prefix."""
+        length = REPLY_LENGTH.unpack_from(head)[0]
+        if length > limit:
+            raise ServerDied(f"sent a length prefix of {length} bytes, more than any image of this scene "
+                             f"({limit}): not a length-prefixed reply (it starts with {bytes(head[:16])!r})")
+        early = len(head) - REPLY_LENGTH.size
+        if early > length:
+            raise ServerDied(f"wrote {early - length} bytes more than its {length}-byte reply announced")
+        payload = np.empty(length, np.uint8)
+        payload[:early] = np.frombuffer(head, np.uint8, offset=REPLY_LENGTH.size)
+        return payload
 
     def _died(self, what: str, nothing_received: bool) -> ServerDied:
         try:
@@ -391,14 +456,15 @@ class _Server:
 # ---------------------------------------------------------------------------------------------------- describe
 
 
-def parse_describe(data: dict, who: str) -> tuple[dict, bool]:
-    """Validate `--describe` output; returns (BackendInfo fields, serve). Errors name the field and allowed values."""
+def parse_describe(data: dict, who: str) -> tuple[dict, bool, int]:
+    """Validate `--describe` output; returns (BackendInfo fields, serve, protocol). Errors name the field and the
+    allowed values."""
     if not isinstance(data, dict):
         raise BackendUnavailable(f"{who} --describe printed {type(data).__name__}; expected a JSON object")
     protocol = data.get("protocol", 1)
     if isinstance(protocol, bool) or protocol not in PROTOCOLS:
         raise BackendUnavailable(f"{who} --describe: protocol {protocol!r}; this glconform speaks "
-                                 f"protocol {' or '.join(map(str, PROTOCOLS))}")
+                                 f"protocol {', '.join(map(str, PROTOCOLS[:-1]))} or {PROTOCOLS[-1]}")
     unknown = sorted(set(data) - set(DESCRIBE_FIELDS[protocol]))
     if unknown:
         raise BackendUnavailable(f"{who} --describe: unknown field(s) {', '.join(unknown)} for protocol {protocol}; "
@@ -427,7 +493,7 @@ def parse_describe(data: dict, who: str) -> tuple[dict, bool]:
     serve = data.get("serve", False)
     if not isinstance(serve, bool):
         raise BackendUnavailable(f"{who} --describe: field serve must be true or false, got {serve!r}")
-    return info, serve
+    return info, serve, protocol
 
 
 def _integer(value, name: str, low: int, high: int, who: str, also: str = "") -> int:
@@ -438,7 +504,7 @@ def _integer(value, name: str, low: int, high: int, who: str, also: str = "") ->
 
 
 def _subpixel_bits(value, protocol: int, who: str) -> int | None:
-    """Protocol 1: an integer 0-24. Protocol 2: 0-16 (GL_SUBPIXEL_BITS), or "float" for unsnapped positions."""
+    """Protocol 1: an integer 0-24. Protocol 2 on: 0-16 (GL_SUBPIXEL_BITS), or "float" for unsnapped positions."""
     if protocol == 1:
         return _integer(value, "subpixel_bits", 0, 24, who)
     if value == SUBPIXEL_FLOAT:
@@ -462,7 +528,7 @@ class ExecBackend:
         self.argv = list(argv)
         self.timeout = float(timeout)
         self.who = Path(self.argv[0]).name
-        self._info, described_serve = self._describe(describe_timeout)
+        self._info, described_serve, self.protocol = self._describe(describe_timeout)
         self.serve = described_serve if serve is None else serve
         self.name = self.who = self._info.name
         self._server: _Server | None = None
@@ -470,7 +536,7 @@ class ExecBackend:
 
     # -- describe
 
-    def _describe(self, timeout: float) -> tuple[BackendInfo, bool]:
+    def _describe(self, timeout: float) -> tuple[BackendInfo, bool, int]:
         command = self.argv + ["--describe"]
         try:
             rc, out, err = run_once(command, b"", timeout, DESCRIBE_LIMIT)
@@ -488,7 +554,7 @@ class ExecBackend:
             raise BackendUnavailable(f"{self.who} --describe did not finish within {timeout:g} s; "
                                      f"{stderr_tail(e.args[0] if e.args else b'')}") from None
         fields: dict = {"name": self.who}
-        serve = False
+        serve, protocol = False, 1
         notes = [f"command: {' '.join(self.argv)}"]
         if rc != 0:
             # --describe is optional: without it the program is tried on every feature, one process per scene.
@@ -499,16 +565,16 @@ class ExecBackend:
             except (UnicodeDecodeError, json.JSONDecodeError) as e:
                 raise BackendUnavailable(f"{self.who} --describe printed no JSON object ({e}); output starts "
                                          f"with {out[:40]!r}; {stderr_tail(err)}") from None
-            described, serve = parse_describe(data, self.who)
+            described, serve, protocol = parse_describe(data, self.who)
             fields.update(described)
         fields.setdefault("features", frozenset(FEATURES))
         if fields.get("notes"):
             notes.insert(0, fields.pop("notes"))
         fields["notes"] = "; ".join(notes)
-        return BackendInfo(kind="exec", **fields), serve
+        return BackendInfo(kind="exec", **fields), serve, protocol
 
     def describe(self) -> BackendInfo:
-        mode = "serve" if self.serve else "one process per scene"
+        mode = f"{'serve' if self.serve else 'one process per scene'}, protocol {self.protocol}"
         return BackendInfo.from_dict({**self._info.to_dict(), "notes": f"{self._info.notes}; mode: {mode}"})
 
     # -- render
@@ -518,7 +584,7 @@ class ExecBackend:
             raise BackendError(f"{self.who}: backend is closed")
         if scene.width > MAX_VIEWPORT or scene.height > MAX_VIEWPORT:  # pragma: no cover - the scene model checks
             raise BackendError(f"{self.who}: scene too large")
-        request = scene_request(scene)
+        request = binary_request(scene) if self.protocol >= BINARY_PROTOCOL else scene_request(scene)
         return self._render_served(scene, request) if self.serve else self._render_once(scene, request)
 
     def _render_once(self, scene: Scene, request: bytes) -> np.ndarray:

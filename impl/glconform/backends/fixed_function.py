@@ -15,7 +15,7 @@ import numpy as np
 from ..scene import Scene
 from ..scene.features import FEATURES
 from .base import BackendError
-from .worker import vertex_array
+from .packed import draw_arrays
 
 # Everything except what only shaders can do (GL 2.1 lights per vertex with Blinn's halfway vector).
 FIXED_FUNCTION_FEATURES = frozenset(FEATURES) - {"fragment_lighting", "phong_specular"}
@@ -48,8 +48,9 @@ def column_major(matrix) -> np.ndarray:
     return np.ascontiguousarray(np.asarray(matrix, dtype=np.float32).T)
 
 
-def draw_scene(scene: Scene) -> np.ndarray:
-    """Render into the bound framebuffer and read it back: (H, W, 4) uint8, row 0 = bottom (glReadPixels order)."""
+def draw_scene(scene: Scene, out: np.ndarray | None = None) -> np.ndarray:
+    """Render into the bound framebuffer and read it back into `out` (a new array if None): (H, W, 4) uint8, row 0 =
+    bottom (glReadPixels order)."""
     from OpenGL import GL
     from OpenGL.error import GLError
 
@@ -67,8 +68,8 @@ def draw_scene(scene: Scene) -> np.ndarray:
         for draw in scene.draws:
             _draw(GL, draw)
         GL.glFinish()
-        image = np.empty((scene.height, scene.width, 4), np.uint8)  # read straight into it: no bytes copy
-        GL.glReadPixels(0, 0, scene.width, scene.height, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE, image)
+        image = np.empty((scene.height, scene.width, 4), np.uint8) if out is None else out
+        GL.glReadPixels(0, 0, scene.width, scene.height, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE, image)  # no bytes copy
         errors = []
         while (code := GL.glGetError()) != GL.GL_NO_ERROR and len(errors) < 16:
             errors.append(gl_error_name(code))
@@ -188,29 +189,25 @@ _MODES = {"lines": "GL_LINES", "line_strip": "GL_LINE_STRIP", "line_loop": "GL_L
 
 def _draw(GL, draw) -> None:
     """One glDrawArrays with client-side vertex arrays; absent attributes use the current value (GL 2.1 2.7)."""
-    positions = vertex_array(draw.positions, 4, np.float32)
+    # float32 copies of the float64 arrays (the same rounding as from the tuples); these locals keep the client
+    # arrays alive until glDrawArrays has read them
+    positions, colors, normals = (None if a is None else a.astype(np.float32) for a in draw_arrays(draw))
     GL.glEnableClientState(GL.GL_VERTEX_ARRAY)
     GL.glVertexPointer(4, GL.GL_FLOAT, 0, positions)
-    arrays = [positions]  # keep the client arrays alive until glDrawArrays has read them
-    if draw.colors is not None:
-        colors = vertex_array(draw.colors, 4, np.float32)
+    if colors is not None:
         GL.glEnableClientState(GL.GL_COLOR_ARRAY)
         GL.glColorPointer(4, GL.GL_FLOAT, 0, colors)
-        arrays.append(colors)
     else:
         GL.glDisableClientState(GL.GL_COLOR_ARRAY)
         GL.glColor4f(1.0, 1.0, 1.0, 1.0)
-    if draw.normals is not None:
-        normals = vertex_array(draw.normals, 3, np.float32)
+    if normals is not None:
         GL.glEnableClientState(GL.GL_NORMAL_ARRAY)
         GL.glNormalPointer(GL.GL_FLOAT, 0, normals)
-        arrays.append(normals)
     else:
         GL.glDisableClientState(GL.GL_NORMAL_ARRAY)
         GL.glNormal3f(0.0, 0.0, 1.0)
-    GL.glDrawArrays(getattr(GL, _MODES[draw.mode]), 0, len(draw.positions))
+    GL.glDrawArrays(getattr(GL, _MODES[draw.mode]), 0, len(positions))
     for state in (GL.GL_VERTEX_ARRAY, GL.GL_COLOR_ARRAY, GL.GL_NORMAL_ARRAY):
         GL.glDisableClientState(state)
     # GL_COLOR_ARRAY leaves the current colour undefined after drawing (GL 2.1 2.8): reset it for the next draw.
     GL.glColor4f(1.0, 1.0, 1.0, 1.0)
-    del arrays

@@ -20,7 +20,8 @@ import numpy as np
 from ..scene import Scene
 from ..scene.features import FEATURES
 from .base import BackendError, BackendUnavailable
-from .worker import WorkerBackend, WorkerSpec, vertex_array
+from .packed import draw_arrays
+from .worker import WorkerBackend, WorkerSpec
 
 INSTALL = "pip install moderngl glcontext && apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri"
 MODERNGL_FEATURES = frozenset(FEATURES) - {"wide_lines"}
@@ -323,7 +324,8 @@ class ModernGLRenderer:
             self._size = (width, height)
         return self._fbo
 
-    def render(self, scene: Scene) -> np.ndarray:
+    def render(self, scene: Scene, out: np.ndarray | None = None) -> np.ndarray:
+        """Draw and read the pixels into `out` ((H, W, 4) uint8; None: a new array), which is returned."""
         missing = sorted({"wide_lines"} & _features(scene))
         if missing:
             raise BackendError(f"moderngl (core profile) cannot draw {', '.join(missing)} (scene {scene.id})")
@@ -363,16 +365,17 @@ class ModernGLRenderer:
         error = ctx.error
         if error != "GL_NO_ERROR":
             raise BackendError(f"{error} after drawing scene {scene.id}")
-        image = np.empty((scene.height, scene.width, 4), np.uint8)
+        image = np.empty((scene.height, scene.width, 4), np.uint8) if out is None else out
         fbo.read_into(image, components=4, alignment=1)  # bottom row first, as glReadPixels
         return image
 
     def _draw(self, program, draw) -> None:
-        n = len(draw.positions)
+        positions, colors, normals = draw_arrays(draw)
+        n = len(positions)
         data = np.empty((n, 11), np.float32)  # interleaved "4f 4f 3f", filled column block by column block
-        data[:, :4] = vertex_array(draw.positions, 4)
-        data[:, 4:8] = (1.0, 1.0, 1.0, 1.0) if draw.colors is None else vertex_array(draw.colors, 4)
-        data[:, 8:] = (0.0, 0.0, 1.0) if draw.normals is None else vertex_array(draw.normals, 3)
+        data[:, :4] = positions
+        data[:, 4:8] = (1.0, 1.0, 1.0, 1.0) if colors is None else colors
+        data[:, 8:] = (0.0, 0.0, 1.0) if normals is None else normals
         vbo = self._ctx.buffer(data)
         vao = self._ctx.vertex_array(program, [(vbo, "4f 4f 3f", "in_position", "in_color", "in_normal")])
         try:

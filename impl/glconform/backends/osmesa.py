@@ -64,12 +64,13 @@ class OSMesaRenderer:
         return {**self._strings, "features": sorted(FIXED_FUNCTION_FEATURES),
                 "notes": "OSMesa compatibility context, fixed-function pipeline"}
 
-    def render(self, scene):
+    def render(self, scene, out=None):
+        """Draw and read the pixels into `out` ((H, W, 4) uint8; None: a new array), which is returned."""
         if scene.width > self._max[0] or scene.height > self._max[1]:
             raise BackendError(f"scene is {scene.width}x{scene.height}; OSMesa allows at most "
                                f"{self._max[0]}x{self._max[1]}")
         self._make_current(scene.width, scene.height)
-        return draw_scene(scene)
+        return draw_scene(scene, out)
 
     def close(self) -> None:
         if self._ctx:

@@ -11,19 +11,22 @@ The child side knows nothing of this module's parent half: a renderer is any obj
     info() -> dict          vendor, renderer, version, subpixel_bits, features (list), notes
     render(scene) -> array  (H, W, 4) uint8, row 0 = bottom
     close() -> None
-Transport (kept well under the render time: bench/bench_transport.py): one shared-memory block, owned by the parent
-and reused, carries both directions. The parent packs each draw's vertex attributes into float64 arrays in the block
-(the numbers exactly as the Scene holds them, no per-vertex Python on either side) and pipes the rest of the scene
-with the arrays' places; the worker copies them out (PackedDraw), renders, and writes the image into the same block,
-so only its size crosses the pipe back. A renderer in the worker therefore sees each draw's positions, colors and normals as (N, 4), (N, 4)
-and (N, 3) float64 arrays (colors and normals may be None), the rest of the Scene unchanged.
+Transport (bench/bench_transport.py keeps it under 10 % of the render time): one shared-memory block, owned by the
+parent, reused and grown as needed, holds the image first and the scene's vertex data after it. The parent copies
+each draw's float64 arrays (made once per Draw: backends.packed, no per-vertex Python) into the block and pipes the
+rest of the scene with the arrays' places; the worker's renderer reads them as views of the block (no copy) and
+writes the image straight into its region, so only the image's size crosses the pipe back and the parent copies
+the pixels out once. A renderer in the worker therefore sees each draw's positions, colors and normals
+as read-only (N, 4), (N, 4) and (N, 3) float64 arrays (colors and normals may be None; backends.packed.draw_arrays
+reads both kinds of draw), valid while it renders, the rest of the Scene unchanged. A renderer whose render takes
+`out`, render(scene, out) -> out, draws into that (H, W, 4) uint8 view of the block instead of a new array.
 """
 
 from __future__ import annotations
 
 import faulthandler
 import importlib
-import itertools
+import inspect
 import json
 import multiprocessing
 import os
@@ -39,8 +42,8 @@ import numpy as np
 
 from ..scene import Scene
 from ..scene.fields import replace_checked_fields
-from ..scene.model import LINE_MODES
 from .base import BackendError, BackendInfo, check_image, missing_features
+from .packed import pack_draws, unpack_draws, write_payload
 
 STDERR_TAIL_BYTES = 4000
 
@@ -58,60 +61,19 @@ class WorkerSpec:
     start_timeout: float = 60.0  # seconds for the worker to start and create its context
 
 
-@dataclass(frozen=True)
-class PackedDraw:
-    """A Draw as the worker receives it: the same mode, its vertex attributes as float64 arrays."""
-
-    mode: str
-    positions: np.ndarray  # (N, 4)
-    colors: np.ndarray | None = None  # (N, 4)
-    normals: np.ndarray | None = None  # (N, 3)
-
-    @property
-    def is_line(self) -> bool:
-        return self.mode in LINE_MODES
+def pack_scene(scene: Scene) -> tuple[Scene, list, list[np.ndarray], int]:
+    """(the scene without its draws, the draws' layout, their float64 arrays, the arrays' bytes): backends.packed."""
+    return (replace_checked_fields(scene, draws=()), *pack_draws(scene.draws))
 
 
-def vertex_array(values, width: int, dtype=np.float64) -> np.ndarray:
-    """A Draw's tuple of vertex tuples as an (N, width) array. np.fromiter over the flattened tuples is ~5x faster
-    than np.asarray, which must discover the nesting; arrays (and ragged input, which then raises) go to np.asarray."""
-    if isinstance(values, np.ndarray):
-        return np.ascontiguousarray(values, dtype=dtype)
-    try:
-        flat = np.fromiter(itertools.chain.from_iterable(values), dtype, count=len(values) * width)
-    except (ValueError, TypeError):
-        return np.asarray(values, dtype=dtype)
-    return flat.reshape(len(values), width)
+def unpack_scene(bare: Scene, layout: list, buffer, offset: int = 0) -> Scene:
+    """The worker's side of pack_scene: PackedDraws whose arrays are views of the payload at `offset` in `buffer`."""
+    return replace_checked_fields(bare, draws=unpack_draws(layout, buffer, offset))
 
 
-def pack_scene(scene: Scene) -> tuple[Scene, list, list[np.ndarray]]:
-    """(the scene without its draws, each draw's mode and attribute places (offset, rows, columns) or None, the
-    float64 arrays to write at those places). float64 holds every Python float, so the numbers are unchanged."""
-    layout, arrays, offset = [], [], 0
-    for d in scene.draws:
-        places = []
-        for values, width in ((d.positions, 4), (d.colors, 4), (d.normals, 3)):
-            if values is None:
-                places.append(None)
-                continue
-            array = vertex_array(values, width)
-            places.append((offset, len(array), width))
-            arrays.append(array)
-            offset += array.nbytes
-        layout.append((d.mode, places))
-    return replace_checked_fields(scene, draws=()), layout, arrays
-
-
-def unpack_scene(bare: Scene, layout: list, block) -> Scene:
-    """The worker's side of pack_scene: PackedDraws with their arrays copied out of `block` (which the image
-    overwrites next)."""
-    def read(place):
-        if place is None:
-            return None
-        offset, rows, width = place
-        return np.ndarray((rows, width), np.float64, buffer=block, offset=offset).copy()
-    draws = tuple(PackedDraw(mode, *map(read, places)) for mode, places in layout)
-    return replace_checked_fields(bare, draws=draws)
+def image_bytes(scene: Scene) -> int:
+    """The size of the block's image region, which the vertex data follows (64-byte aligned)."""
+    return -(-scene.width * scene.height * 4 // 64) * 64
 
 
 class WorkerBackend:
@@ -150,14 +112,12 @@ class WorkerBackend:
         if not self._alive():
             self._start()
         mark = self._stderr_size()
-        bare, layout, arrays = pack_scene(scene)
-        block = self._shared_block(max(scene.width * scene.height * 4, sum(a.nbytes for a in arrays)))
-        offset = 0
-        for array in arrays:
-            block.buf[offset:offset + array.nbytes] = array.reshape(-1).view(np.uint8)
-            offset += array.nbytes
+        bare, layout, arrays, size = pack_scene(scene)
+        vertices_at = image_bytes(scene)
+        block = self._shared_block(vertices_at + size)
+        write_payload(arrays, block.buf, vertices_at)
         try:
-            self._conn.send(("render", bare, layout, block.name))
+            self._conn.send(("render", bare, layout, block.name, vertices_at))
         except (BrokenPipeError, OSError) as e:
             self._fail(f"could not send scene {scene.id} to the worker: {e}", mark)
         if not self._conn.poll(self.spec.scene_timeout):
@@ -388,6 +348,7 @@ def child_main(conn, spec_json: str, stderr_path: str) -> None:
         conn.send(("error", _exception_text(e)))
         return
     conn.send(("ready", info))
+    takes_out = _takes_out(renderer)
     block = None  # the parent's shared block, attached once per name
     while True:
         try:
@@ -397,35 +358,54 @@ def child_main(conn, spec_json: str, stderr_path: str) -> None:
         if request[0] == "close":
             break
         try:
-            _, bare, layout, name = request
+            _, bare, layout, name, vertices_at = request
             if block is None or block.name != name:
-                if block is not None:
-                    block.close()
+                _detach(block)
                 block = shared_memory.SharedMemory(name=name)
-            reply = _render_into(renderer, unpack_scene(bare, layout, block.buf), block)
+            reply = _render_into(renderer, takes_out, unpack_scene(bare, layout, block.buf, vertices_at), block)
         except BaseException as e:  # noqa: BLE001
             reply = ("error", _exception_text(e))
         conn.send(reply)
-    if block is not None:
-        block.close()
+    _detach(block)
     try:
         renderer.close()
     except Exception:
         pass
 
 
-def _render_into(renderer, scene: Scene, block: shared_memory.SharedMemory) -> tuple:
-    """Render and copy the image into the shared block; the reply carries only its size and the render time."""
+def _render_into(renderer, takes_out: bool, scene: Scene, block: shared_memory.SharedMemory) -> tuple:
+    """Render into the block's image region; the reply carries only the image's size and the render time."""
+    out = np.ndarray((scene.height, scene.width, 4), np.uint8, buffer=block.buf)
     start = time.perf_counter()
-    image = np.asarray(renderer.render(scene), dtype=np.uint8)
+    image = renderer.render(scene, out=out) if takes_out else renderer.render(scene)
     seconds = time.perf_counter() - start
+    if image is out:
+        return ("image", scene.width, scene.height, seconds)
+    image = np.asarray(image, dtype=np.uint8)
     if image.ndim != 3 or image.shape[2] != 4:
         raise BackendError(f"renderer returned shape {image.shape}; expected (height, width, 4)")
-    if image.nbytes > block.size:
+    if image.shape[:2] != out.shape[:2]:
         raise BackendError(f"renderer returned {image.shape[1]}x{image.shape[0]} pixels for a "
                            f"{scene.width}x{scene.height} scene")
-    np.copyto(np.ndarray(image.shape, np.uint8, buffer=block.buf), image)
-    return ("image", image.shape[1], image.shape[0], seconds)
+    np.copyto(out, image)
+    return ("image", scene.width, scene.height, seconds)
+
+
+def _takes_out(renderer) -> bool:
+    """Whether the renderer's render accepts `out` (a subclass may override render without it)."""
+    try:
+        return "out" in inspect.signature(renderer.render).parameters
+    except (TypeError, ValueError):
+        return False
+
+
+def _detach(block: shared_memory.SharedMemory | None) -> None:
+    if block is None:
+        return
+    try:
+        block.close()
+    except BufferError:  # a renderer kept a view of the old block: its mapping goes when the view does
+        pass
 
 
 def _exception_text(e: BaseException) -> str:
