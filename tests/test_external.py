@@ -1,11 +1,13 @@
-"""The exec adapter (process protocol v1): the C example rasterizer against hand-computed images, and programs that
+"""The exec adapter (process protocols 1 to 3): the C example rasterizer against hand-computed images, and programs that
 misbehave in every way the protocol names, each of which must become a BackendError quoting its stderr while the
 next scene still renders."""
 
 from __future__ import annotations
 
+import json
 import shlex
 import shutil
+import struct
 import subprocess
 import sys
 import textwrap
@@ -15,7 +17,7 @@ import numpy as np
 import pytest
 
 from glconform.backends.base import BackendError, BackendInfo, BackendUnavailable, Unsupported
-from glconform.backends.external import ExecBackend, decode_image, scene_request
+from glconform.backends.external import ExecBackend, binary_request, decode_image, scene_request
 from glconform.backends.plugins import load_backend
 from glconform.compare.verdict import ERROR, FAIL, PASS, PASS_ALLOWED, SKIP
 from glconform.run import run_suite
@@ -526,3 +528,151 @@ def test_each_declarable_feature_is_needed_by_suite_scenes_and_skips_without_it(
     skipped = {s.id for s in scenes if missing_features(lit, s)}
     assert skipped == {s.id for s in used["spot_lights"]} and "examples/spot-light" in skipped
     assert missing_features(lit, next(s for s in scenes if s.id == "examples/spot-light")) == ["spot_lights"]
+
+
+# ------------------------------------------------------------------------------------------------ protocol 3
+
+def split_request(request: bytes) -> tuple[dict, bytes]:
+    """A protocol-3 request's header (the first line, JSON) and the bytes after it, as docs/adapter-protocol.md
+    section 3 lays them out."""
+    line, _, payload = request.partition(b"\n")
+    return json.loads(line), payload
+
+
+def doubles(values) -> bytes:
+    """Vertex tuples as little-endian IEEE 754 doubles, vertex after vertex (struct, not numpy)."""
+    flat = [x for vertex in values for x in vertex]
+    return struct.pack(f"<{len(flat)}d", *flat)
+
+
+def test_protocol_3_request_is_a_json_header_then_the_arrays_as_little_endian_doubles():
+    tri = Draw("triangles", ((1, 1, 0, 1), (7.1, 1e-300, 0.1, 1), (4, 5, -0.0, 1)),
+               colors=((0.1, 0.2, 0.3, 1.0), (1.0, 0.5, 1 / 3, 0.25), (0.0, 0.0, 0.0, 1.0)),
+               normals=((0.0, 0.0, 1.0), (1e-17, 2.0, 3.0), (-1.0, 0.0, 0.0)))
+    line = Draw("lines", ((0.5, 0.5), (6.25, 4.75)))
+    scene = scene_of(tri, line, id="test/v3")
+    header, payload = split_request(binary_request(scene))
+    # everything but the vertex arrays is the scene's canonical JSON, field for field
+    assert {k: v for k, v in header.items() if k not in ("draws", "payload_bytes")} == \
+        {k: v for k, v in json.loads(scene_request(scene)).items() if k != "draws"}
+    f64 = lambda offset, components: {"offset": offset, "type": "float64", "components": components}
+    # triangles: 3 positions (96 bytes) at 0, colours at 96, normals (3 x 3 x 8 = 72 bytes) at 192; then the line
+    assert header["draws"] == [
+        {"mode": "triangles", "count": 3, "positions": f64(0, 4), "colors": f64(96, 4), "normals": f64(192, 3)},
+        {"mode": "lines", "count": 2, "positions": f64(264, 4), "colors": None, "normals": None}]
+    assert header["payload_bytes"] == len(payload) == 264 + 64
+    assert payload == (doubles(tri.positions) + doubles(tri.colors) + doubles(tri.normals)
+                       + doubles(((0.5, 0.5, 0.0, 1.0), (6.25, 4.75, 0.0, 1.0))))  # -0.0, 1e-300 bit for bit
+
+
+def test_describe_says_protocol_3_and_requests_follow_it(c_backend):
+    assert c_backend.protocol == 3 and "protocol 3" in c_backend.describe().notes
+
+
+def test_c_program_draws_the_same_from_protocol_3_and_json(softrast):
+    scene = scene_of(Draw("triangle_strip", ((1, 1), (7, 1), (1, 7), (7, 6.5)),
+                          ((1, 0, 0, 1), (0, 1, 0, 1), (0, 0, 1, 1), (1, 1, 0, 0.5))),
+                     Draw("line_loop", ((1.5, 1.5), (6.5, 2.5), (3.5, 6.5))), size=(9, 8))
+    images = [subprocess.run([str(softrast)], input=request, capture_output=True, check=True).stdout
+              for request in (binary_request(scene), scene_request(scene))]
+    assert images[0] == images[1] and images[0][:4] == b"GLCR" and len(images[0]) == 16 + 9 * 8 * 4
+
+
+def hand_built(header_changes=None, payload=None, draw_changes=None) -> bytes:
+    """A protocol-3 request for one red line (2 vertices, positions only: 64 payload bytes), built here by hand
+    and then broken as asked."""
+    header = json.loads(scene_request(scene_of(Draw("lines", ((1.5, 1.5), (3.5, 1.5))), size=(4, 2))))
+    draw = {"mode": "lines", "count": 2, "positions": {"offset": 0, "type": "float64", "components": 4},
+            "colors": None, "normals": None}
+    for key, value in (draw_changes or {}).items():
+        if isinstance(value, dict):
+            draw[key] = {**(draw[key] or {}), **value}
+        else:
+            draw[key] = value
+    header.update({"draws": [draw], "payload_bytes": 64, **(header_changes or {})})
+    if payload is None:
+        payload = struct.pack("<8d", 1.5, 1.5, 0, 1, 3.5, 1.5, 0, 1)
+    return json.dumps(header).encode() + b"\n" + payload
+
+
+BAD_REQUESTS = {
+    "type": (dict(draw_changes={"positions": {"type": "float32"}}),
+             'scene field draws[0].positions.type: expected "float64"'),
+    "components": (dict(draw_changes={"positions": {"components": 3}}),
+                   "scene field draws[0].positions.components: expected 4"),
+    "unaligned": (dict(draw_changes={"positions": {"offset": 4}}),
+                  "scene field draws[0].positions.offset: expected a byte offset, a multiple of 8"),
+    "outside": (dict(draw_changes={"positions": {"offset": 8}}),
+                "scene field draws[0].positions.offset: expected 2 vertices x 4 float64 from byte 8 within the "
+                "payload's 64 bytes"),
+    "count": (dict(draw_changes={"count": 0}), "scene field draws[0].count: expected a vertex count, 1 or more"),
+    "colours": (dict(draw_changes={"colors": {"offset": 0, "type": "float64", "components": 4}, "count": 3}),
+                "scene field draws[0].positions.offset: expected 3 vertices x 4 float64 from byte 0 within the "
+                "payload's 64 bytes"),
+    "descriptor": (dict(draw_changes={"positions": "here"}),
+                   "scene field draws[0].positions: expected a list of vectors or an array descriptor"),
+    "nan": (dict(payload=struct.pack("<8d", 1.5, 1.5, 0, 1, 3.5, float("nan"), 0, 1)),
+            "scene field draws[0].positions[1]: expected finite numbers"),
+    "size": (dict(header_changes={"payload_bytes": -8}),
+             "scene field payload_bytes: expected an integer 0 to 2147483648"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_REQUESTS))
+def test_c_program_names_the_field_of_a_bad_binary_request(softrast, case):
+    changes, message = BAD_REQUESTS[case]
+    request = hand_built(**changes)
+    once = subprocess.run([str(softrast)], input=request, capture_output=True)
+    assert once.returncode == 1 and once.stdout == b""
+    assert once.stderr.decode() == f"softrast: {message}\n"  # one line, naming the field
+    good = hand_built()
+    served = subprocess.run([str(softrast), "--serve"], input=request + good, capture_output=True)
+    length = int.from_bytes(served.stdout[:8], "little")
+    assert served.stdout[8:8 + length] == b"GLCE" + message.encode()
+    rest = served.stdout[8 + length:]
+    if case == "size":  # without a valid size the next request cannot be found: the server replies and stops
+        assert rest == b"" and served.returncode == 1 and b"stopping" in served.stderr
+    else:  # the server goes on: the good request gets its image
+        assert int.from_bytes(rest[:8], "little") == 16 + 4 * 2 * 4 and rest[8:12] == b"GLCR"
+        assert served.returncode == 0
+
+
+def test_c_program_reports_a_payload_shorter_than_announced(softrast):
+    request = hand_built()[:-24]
+    once = subprocess.run([str(softrast)], input=request, capture_output=True)
+    assert once.returncode == 1
+    assert once.stderr.decode() == "softrast: scene field payload_bytes: 64 announced, 40 bytes follow the header line\n"
+    served = subprocess.run([str(softrast), "--serve"], input=request, capture_output=True)
+    assert served.stdout[8:] == b"GLCEscene field payload_bytes: 64 announced, the input ended after 40"
+    assert served.returncode == 1
+
+
+def test_a_bad_reply_to_a_binary_request_is_one_line_naming_the_field(tmp_path):
+    """A protocol-3 server whose image header gives the wrong height: a BackendError whose first line names the
+    field and the scene, then the program's stderr; the next scene renders."""
+    script = tmp_path / "v3.py"
+    script.write_text(textwrap.dedent(r'''
+        import json, struct, sys
+        if "--describe" in sys.argv:
+            print(json.dumps({"protocol": 3, "name": "v3", "serve": True}))
+            sys.exit()
+        stdin = sys.stdin.buffer
+        for line in stdin:
+            header = json.loads(line)
+            payload = stdin.read(header["payload_bytes"])
+            w, h = header["width"], header["height"]
+            bad = header["id"].startswith("bad/")
+            sys.stderr.write(f"v3: {len(payload)} payload bytes\n")
+            sys.stderr.flush()
+            data = struct.pack("<4sIII", b"GLCR", 1, w, h + bad) + bytes(4 * w * (h + bad))
+            sys.stdout.buffer.write(struct.pack("<Q", len(data)) + data)
+            sys.stdout.buffer.flush()
+    '''))
+    with ExecBackend([sys.executable, str(script)], timeout=10) as backend:
+        assert backend.serve and backend.protocol == 3
+        with pytest.raises(BackendError) as caught:
+            backend.render(tiny("bad"))
+        first, *rest = str(caught.value).splitlines()
+        assert first == "v3: image of 3x3; the scene is 3x2 (scene bad/case); stderr (last lines):"
+        assert "v3: 64 payload bytes" in "\n".join(rest) and "Traceback" not in str(caught.value)
+        assert backend.render(tiny("ok")).shape == (2, 3, 4)
