@@ -140,7 +140,7 @@ def main() -> int:
             gl.close()
     if "transport" in wanted:
         bench_transport.report(args.quick, args.repeat, env=clean_env())
-        bench_transport.report_exec(args.repeat)
+        bench_transport.report_exec(args.repeat, args.quick)
     if "compare" in wanted:
         comparator(llvm, bits, fixed, args.repeat)
     if llvm:
