@@ -139,3 +139,16 @@ def _through_bytes(scene):
     block = bytearray(size)
     write_payload(arrays, block)
     return unpack_scene(bare, layout, memoryview(block))
+
+
+def test_float32_from_the_shared_arrays_is_the_float32_of_the_tuples():
+    """GL renderers now narrow the shared float64 arrays instead of the tuples: the same IEEE rounding, so the
+    same vertices reach the driver. Halfway cases between two floats (ties to even) included."""
+    rng = np.random.default_rng(3)
+    halfway = [float(np.float32(1.0)) + 2.0 ** -24, float(np.float32(3.0)) + 3 * 2.0 ** -23, -(1 + 2.0 ** -24)]
+    values = rng.normal(0, 1e3, 4000).tolist() + halfway + [1e-46, -0.0, 3.4028235e38]
+    values += [0.0] * (-len(values) % 4)
+    tuples = tuple(tuple(values[i:i + 4]) for i in range(0, len(values), 4))
+    direct = np.array([struct.unpack("<f", struct.pack("<f", v))[0] for v in values], np.float32)  # struct rounds
+    narrowed = draw_arrays(Draw("lines", tuples))[0].astype(np.float32)
+    assert narrowed.reshape(-1).tobytes() == direct.tobytes()

@@ -8,18 +8,18 @@ the exit signal, the traceback and the tail of the worker's stderr; the next sce
 
 The child side knows nothing of this module's parent half: a renderer is any object made by a factory named
 "package.module:callable" (called with the spec's JSON options) that has
-    info() -> dict          vendor, renderer, version, subpixel_bits, features (list), notes
-    render(scene) -> array  (H, W, 4) uint8, row 0 = bottom
+    info() -> dict                 vendor, renderer, version, subpixel_bits, features (list), notes
+    render(scene[, out]) -> array  (H, W, 4) uint8, row 0 = bottom; a render that takes `out` draws into that
+                                   (H, W, 4) uint8 view of the shared block and returns it
     close() -> None
-Transport (bench/bench_transport.py keeps it under 10 % of the render time): one shared-memory block, owned by the
+Transport (bench/bench_transport.py measures it against the render time): one shared-memory block, owned by the
 parent, reused and grown as needed, holds the image first and the scene's vertex data after it. The parent copies
 each draw's float64 arrays (made once per Draw: backends.packed, no per-vertex Python) into the block and pipes the
-rest of the scene with the arrays' places; the worker's renderer reads them as views of the block (no copy) and
-writes the image straight into its region, so only the image's size crosses the pipe back and the parent copies
-the pixels out once. A renderer in the worker therefore sees each draw's positions, colors and normals
-as read-only (N, 4), (N, 4) and (N, 3) float64 arrays (colors and normals may be None; backends.packed.draw_arrays
-reads both kinds of draw), valid while it renders, the rest of the Scene unchanged. A renderer whose render takes
-`out`, render(scene, out) -> out, draws into that (H, W, 4) uint8 view of the block instead of a new array.
+rest of the scene with the arrays' places; the renderer reads them as views of the block (no copy) and writes the
+image straight into its region, so only the image's size crosses the pipe back and the parent copies the pixels
+out once (the block is reused by the next scene). A renderer in the worker therefore sees each draw's positions,
+colors and normals as read-only (N, 4), (N, 4) and (N, 3) float64 arrays (colors and normals may be None;
+backends.packed.draw_arrays reads both kinds of draw), valid while it renders, the rest of the Scene unchanged.
 """
 
 from __future__ import annotations
