@@ -641,7 +641,8 @@ def test_c_program_reports_a_payload_shorter_than_announced(softrast):
     request = hand_built()[:-24]
     once = subprocess.run([str(softrast)], input=request, capture_output=True)
     assert once.returncode == 1
-    assert once.stderr.decode() == "softrast: scene field payload_bytes: 64 announced, 40 bytes follow the header line\n"
+    assert once.stderr.decode() == ("softrast: scene field payload_bytes: 64 announced, 40 bytes follow the header "
+                                    "line\n")
     served = subprocess.run([str(softrast), "--serve"], input=request, capture_output=True)
     assert served.stdout[8:] == b"GLCEscene field payload_bytes: 64 announced, the input ended after 40"
     assert served.returncode == 1

@@ -4,7 +4,7 @@ still accepted) is a backend.
 The protocol is specified in docs/adapter-protocol.md. In short: the scene goes to the program's stdin as JSON (the
 shipped schema; version 3: a one-line JSON header without the vertex arrays, then the arrays as little-endian float64
 bytes), one image comes back on stdout (PNG, or raw RGBA8 after a 16-byte `GLCR` header, rows bottom-up);
-`PROGRAM --describe` prints what the program is; `PROGRAM --serve` renders many scenes in one process, one JSON line
+`PROGRAM --describe` prints what the program is; `PROGRAM --serve` renders many scenes in one process, one request
 in, one length-prefixed reply out. Every way a program can misbehave becomes a BackendError that quotes its stderr.
 Nothing goes through a shell: the command is always an argument list.
 """
@@ -58,7 +58,8 @@ STDERR_TAIL_CHARS = 2000
 
 DESCRIBE_FIELDS_V1 = ("protocol", "name", "vendor", "renderer", "version", "subpixel_bits", "features", "serve",
                       "notes")
-DESCRIBE_FIELDS = {1: DESCRIBE_FIELDS_V1, 2: DESCRIBE_FIELDS_V1 + ("alpha_bits",), 3: DESCRIBE_FIELDS_V1 + ("alpha_bits",)}
+DESCRIBE_FIELDS_V2 = DESCRIBE_FIELDS_V1 + ("alpha_bits",)
+DESCRIBE_FIELDS = {1: DESCRIBE_FIELDS_V1, 2: DESCRIBE_FIELDS_V2, 3: DESCRIBE_FIELDS_V2}  # version 3 changed requests
 PIPE_BYTES = 1 << 20         # a server's pipes are enlarged to this (Linux's default limit): fewer wake-ups per image
 
 
