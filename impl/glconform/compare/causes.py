@@ -298,9 +298,12 @@ def explain_causes(scene: Scene, expected: np.ndarray, actual: np.ndarray, facts
                  subpixel_bits, reference_bits, judge, tolerance.shading_lsb + np.floor(allowance))
     if not case.failing.any():  # a cause names why a scene fails; it never fails an image the rules accept
         return None
+    candidates = alternatives(scene)
+    if not candidates:  # nothing this scene could show: no rendering at all
+        return None
     rule, base = _reproduce(scene, expected, reference_bits)
     best, seen = None, []
-    for alt in alternatives(scene):
+    for alt in candidates:
         image = render(alt.scene, reference_bits, rule, interpolation=alt.interpolation)
         if np.array_equal(image, base):
             continue  # the mistake does not show in this scene

@@ -235,24 +235,26 @@ def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: T
     if tolerance.interior_only and has_tris:
         p0, p1, _ = triangle_edges(tris)
         candidates &= ~near_mask(p0, p1, INTERIOR_MARGIN_PX, W, H)
-    limits = shading.bounds(scene, facts.expected, tolerance, reference_bits, subpixel_bits, allowance)
-    over = shading.gate(candidates, facts.actual, limits.lo, limits.hi)
-    cats[over] = CATEGORY_INDEX["shading"]
-    judged = facts.diff[candidates]
+    limits = shading.bounds(scene, facts.expected, tolerance, reference_bits, subpixel_bits, allowance,
+                            np.flatnonzero(candidates))  # the bound only where it is asked
+    outside = shading.excess(facts.actual, limits).max(axis=1)
+    over_rows = shading.gate(facts.actual, limits)
+    over_ids = limits.ids[over_rows]
+    cats[over_ids] = CATEGORY_INDEX["shading"]
+    judged = facts.diff[limits.ids]
     if judged.size:
         stats["shading_max_error"] = float(judged.max())
-    stats["shading_over_gate"] = float(over.sum())
-    outside = shading.excess(facts.actual, limits).max(axis=1)
-    pool = np.flatnonzero(over) if over.any() else np.flatnonzero(candidates)
-    at = int(pool[np.argmax(outside[pool] if over.any() else facts.diff[pool])]) if len(pool) else None
+    stats["shading_over_gate"] = float(len(over_ids))
+    pool = np.flatnonzero(over_rows) if len(over_ids) else np.arange(len(limits.ids))
+    at = int(limits.ids[pool[np.argmax(outside[pool] if len(over_ids) else judged[pool])]]) if len(pool) else None
     bound = shading.bound_at(limits, facts.actual, at, W) if at is not None else None
     stats.update(shading.bound_stats(bound))
-    if over.any():
-        p = np.flatnonzero(over)
+    if len(over_ids):
+        p = over_ids
         findings.append(Finding("shading", "shading",
                                 f"shading: {len(p)} covered pixel(s) outside their bound "
-                                f"(count gate {tolerance.shading_count}), up to {int(outside[p].max())} LSB outside; "
-                                f"at ({bound['x']}, {bound['y']}) {shading.bound_text(bound, tolerance)}",
+                                f"(count gate {tolerance.shading_count}), up to {int(outside[over_rows].max())} LSB "
+                                f"outside; at ({bound['x']}, {bound['y']}) {shading.bound_text(bound, tolerance)}",
                                 tuple((int(q % W), int(q // W)) for q in p[:1000])))
     if flip:
         value = shading.flip_mean(expected, actual, diff2d)

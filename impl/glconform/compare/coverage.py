@@ -29,7 +29,7 @@ from ..reference.geometry import AttributeLayout, Primitives
 from ..reference.triangles import triangle_fragments
 from ..scene import Scene
 from .pixels import PixelFacts, hit_counts
-from .proximity import Occupancy, near_mask, segment_neighbourhood
+from .proximity import box_pairs, near_any, near_points
 from .verdict import Finding
 
 CRACK_PX = 1.0  # a triangle taking (or leaving) a pixel across a shared edge does so within a pixel of the edge
@@ -121,20 +121,16 @@ def _neighbours(pids: np.ndarray, facts: PixelFacts, tris: Primitives, colours: 
     p0, p1, owner = triangle_edges(tris)
     want = np.zeros(W * H, bool)
     want[pids] = True
-    occupancy = Occupancy(want, W, H)
-    near = np.flatnonzero(occupancy.touched(p0, p1, NEIGHBOUR_PX))
-    seg, x, y, _ = segment_neighbourhood(p0[near], p1[near], NEIGHBOUR_PX, W, H)
-    seg = near[seg]
-    pid = y * W + x
-    keep = want[pid]
+    row, seg, _ = near_points(pids, p0, p1, NEIGHBOUR_PX, W, H)
+    near_keys = pids[row] * n + owner[seg]
     # and the triangles that hold the centre well inside: where triangles overlap (depth test, later triangles on
     # top), moving one triangle's edge shows the one underneath, whose own edges may be far away
     w2 = tris.window[:, :, :2]
-    over = np.flatnonzero(occupancy.touched(w2.min(axis=1), w2.max(axis=1), 0.0))
+    over = np.unique(box_pairs(pids, w2.min(axis=1) - 1.0, w2.max(axis=1) + 1.0, W, H)[1])  # snapping moves < 1 px
     t_in, xy_in, _ = triangle_fragments(tris.vertices[over], bits, W, H)
     pid_in = xy_in[:, 1] * W + xy_in[:, 0]
     hold = want[pid_in]
-    pairs = np.unique(np.concatenate([pid[keep] * n + owner[seg[keep]], pid_in[hold] * n + over[t_in[hold]]]))
+    pairs = np.unique(np.concatenate([near_keys, pid_in[hold] * n + over[t_in[hold]]]))
     pid, tri = pairs // n, pairs % n
     w = tris.window[tri, :, :2]
     c = np.stack([pid % W + 0.5, pid // W + 0.5], axis=1)
@@ -220,20 +216,20 @@ class SharedCentres:
 
 
 def shared_edge_centres(tris: Primitives, bits: int, band: float, width: int, height: int,
-                        only: Occupancy | None = None) -> SharedCentres:
+                        asked: np.ndarray) -> SharedCentres:
     """judged: within max(band, CRACK_PX) of a shared edge and farther than `band` from every boundary edge. Across a
     shared edge the mesh covers the plane as often on one side as on the other, so whoever owns the edge, a
     conforming image covers these centres as many times as the reference: one hit fewer is a crack between the two
     triangles, one more is the neighbour across the edge reaching over it. (A centre on a boundary edge, such as a
     shared edge's endpoint on the mesh's outer boundary, is a boundary question: the reference's top-left rule
-    leaves a square mesh's lower-left corner out, its bottom-left rule takes it.)"""
+    leaves a square mesh's lower-left corner out, its bottom-left rule takes it.) The masks are found at the pixels
+    asked ((N,) bool; false elsewhere), sharing for those pixels."""
     edges = mesh_edges(tris, bits)
     N = width * height
     ids = np.flatnonzero(edges.shared)
-    if only is not None:
-        ids = ids[only.touched(edges.p0[ids], edges.p1[ids], max(band, CRACK_PX))]
-    seg, x, y, dist = segment_neighbourhood(edges.p0[ids], edges.p1[ids], max(band, CRACK_PX), width, height)
-    pid = y * width + x
+    pids = np.flatnonzero(asked)
+    row, seg, dist = near_points(pids, edges.p0[ids], edges.p1[ids], max(band, CRACK_PX), width, height)
+    pid = pids[row]
     on_edge, near = np.zeros(N, bool), np.zeros(N, bool)
     on_edge[pid[dist <= band]] = True
     near[pid] = True
@@ -247,7 +243,10 @@ def shared_edge_centres(tris: Primitives, bits: int, band: float, width: int, he
     sharing = np.unique(np.repeat(pid, n_rows) * max(len(tris.order), 1) + edges.triangle[rows])
     if not near.any():
         return SharedCentres(on_edge, near, sharing)
-    judged = near & ~near_mask(edges.p0[~edges.shared], edges.p1[~edges.shared], band, width, height, only)
+    boundary = ~edges.shared
+    near_ids = np.flatnonzero(near)
+    judged = np.zeros(N, bool)
+    judged[near_ids] = ~near_any(near_ids, edges.p0[boundary], edges.p1[boundary], band, width, height)
     return SharedCentres(on_edge, judged, sharing)
 
 
@@ -322,9 +321,10 @@ def classify_triangles(scene: Scene, facts: PixelFacts, tris: Primitives, layout
     notes: list[str] = []
     p0, p1, _ = triangle_edges(tris)
     differs = facts.differs & region
-    asking = Occupancy(differs, W, H)  # only differing pixels ask for the bands
-    in_band = near_mask(p0, p1, band, W, H, asking)
-    shared = shared_edge_centres(tris, bits, band, W, H, asking)
+    asked = np.flatnonzero(differs)  # only differing pixels ask for the bands
+    in_band = np.zeros(W * H, bool)
+    in_band[asked] = near_any(asked, p0, p1, band, W, H)
+    shared = shared_edge_centres(tris, bits, band, W, H, differs)
     judged = shared.judged & differs & facts.covered_e
     colours = _vertex_colours(tris, layout, scene.shade_model == "flat")
     # hit counts: with additive blending and one colour for every triangle, a pixel holds k units for k hits

@@ -36,7 +36,7 @@ from ..reference.lighting import _dot, _normalize, _toward, light_positions, sha
 from ..reference.renderer import line_fragments
 from ..reference.triangles import TIE_RULES, triangle_fragments
 from ..scene import Lighting, Scene
-from .proximity import near_mask
+from .proximity import near_any
 
 # Relative accuracy of one float32 operation of the lighting equation, with room for the approximations GL
 # implementations use (rsqrt, exp2/log2 for pow): 2^-20, about 16 float32 ulps. (GL 2.1 section 2.1.1 asks for
@@ -369,29 +369,41 @@ def _widen(f: _Fragments, position_px: float, size: int) -> tuple[np.ndarray, np
     return lo8, hi8, terms
 
 
-def _edge_union(tris: Primitives, lo: np.ndarray, hi: np.ndarray, covered: np.ndarray, position: float, W: int,
-                H: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _grown(ids: np.ndarray, width: int, height: int) -> np.ndarray:
+    """The sorted pixel ids of `ids` and their 4-neighbours inside the viewport."""
+    x, y = ids % width, ids // width
+    out = [ids]
+    for dx, dy in _STEPS:
+        ok = (x + dx >= 0) & (x + dx < width) & (y + dy >= 0) & (y + dy < height)
+        out.append(ids[ok] + dy * width + dx)
+    return np.unique(np.concatenate(out))
+
+
+_STEPS = ((1, 0), (-1, 0), (0, 1), (0, -1))
+
+
+def _edge_union(tris: Primitives, ids: np.ndarray, need: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                covered: np.ndarray, position: float, W: int, H: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A pixel centre within the position uncertainty of a triangle edge (a tie included) may belong to the
     triangle on either side (each implementation snaps the edge to its own grid and picks its own tie rule): its
     bound also holds its covered 4-neighbours' bounds, which show the colour across the edge (flat shading, a
-    silhouette), and such a pixel that no reference fragment covers gets theirs as well as the clear colour."""
+    silhouette), and such a pixel that no reference fragment covers gets theirs as well as the clear colour.
+    lo, hi, covered: rows of the sorted pixel ids `need` (ids and their 4-neighbours); returns the rows of ids."""
     w = tris.window[:, :, :2]
-    near = near_mask(w[:, [0, 1, 2]].reshape(-1, 2), w[:, [1, 2, 0]].reshape(-1, 2), position * np.sqrt(2.0), W, H)
-    near = near.reshape(H, W)
-    cov = covered.reshape(H, W)
+    at = np.searchsorted(need, ids)
+    out_lo, out_hi, out_cov = lo[at], hi[at], covered[at]
+    near = near_any(ids, w[:, [0, 1, 2]].reshape(-1, 2), w[:, [1, 2, 0]].reshape(-1, 2), position * np.sqrt(2.0),
+                    W, H)
     # uncovered pixels start from the clear colour (the backend may leave them uncovered too)
-    lo2, hi2 = lo.reshape(H, W, 4), hi.reshape(H, W, 4)
-    out_lo, out_hi, out_cov = lo2.copy(), hi2.copy(), cov.copy()
-    for dy, dx in ((0, 1), (0, -1), (1, 0), (-1, 0)):
-        ys = slice(max(dy, 0), H + min(dy, 0))
-        yd = slice(max(-dy, 0), H + min(-dy, 0))
-        xs = slice(max(dx, 0), W + min(dx, 0))
-        xd = slice(max(-dx, 0), W + min(-dx, 0))
-        take = near[yd, xd] & cov[ys, xs]
-        out_lo[yd, xd] = np.where(take[..., None], np.minimum(out_lo[yd, xd], lo2[ys, xs]), out_lo[yd, xd])
-        out_hi[yd, xd] = np.where(take[..., None], np.maximum(out_hi[yd, xd], hi2[ys, xs]), out_hi[yd, xd])
-        out_cov[yd, xd] |= take
-    return out_lo.reshape(-1, 4), out_hi.reshape(-1, 4), out_cov.reshape(-1)
+    x, y = ids % W, ids // W
+    for dx, dy in _STEPS:
+        inside = (x + dx >= 0) & (x + dx < W) & (y + dy >= 0) & (y + dy < H)
+        src = np.searchsorted(need, np.where(inside, ids + dy * W + dx, ids))
+        take = near & inside & covered[src]
+        out_lo = np.where(take[:, None], np.minimum(out_lo, lo[src]), out_lo)
+        out_hi = np.where(take[:, None], np.maximum(out_hi, hi[src]), out_hi)
+        out_cov |= take
+    return out_lo, out_hi, out_cov
 
 
 def position_uncertainty(backend_bits: int | None, reference_bits: int) -> float:
@@ -402,17 +414,65 @@ def position_uncertainty(backend_bits: int | None, reference_bits: int) -> float
 
 
 def pixel_bounds(scene: Scene, reference_bits: int, backend_bits: int | None,
-                 allowance: np.ndarray | None = None) -> PixelBounds:
-    """The acceptable RGBA8 interval of every pixel of the scene (see the module docstring).
+                 allowance: np.ndarray | None = None, ids: np.ndarray | None = None) -> PixelBounds:
+    """The acceptable RGBA8 interval of every pixel of the scene (see the module docstring), or with `ids` (sorted
+    flat pixel ids) of those pixels only: rows of lo, hi and covered follow ids. A pixel's bound depends on its own
+    fragments and its 4-neighbours' only, so only the fragments there are evaluated.
 
     backend_bits: the subpixel precision the backend snaps to (None: it does not snap); allowance: (N,) extra LSB
     per side granted to line pixels (the line-gradient allowance of compare.lines)."""
     W, H = scene.width, scene.height
+    ids = np.arange(W * H) if ids is None else np.asarray(ids, np.int64)
     model = _model_scene(scene)
     lines, tris, layout = window_primitives(model, reference_bits)
+    union = len(tris.order) > 0 and scene.blend == "none"
+    need = _grown(ids, W, H) if union else ids
+    wanted = np.zeros(W * H, bool)
+    wanted[need] = True
+    sets = _fragment_sets(scene, lines, tris, layout, reference_bits, backend_bits, wanted)
+    clear = np.floor(np.clip(np.asarray(scene.clear_color, np.float64), 0, 1) * 255 + 0.5).astype(np.int64)
+    lo = np.broadcast_to(clear, (len(need), 4)).copy()
+    hi = lo.copy()
+    covered = np.zeros(len(need), bool)
+    line_parts = sets.pop(None, [])
+    first = None
+    for rule in (TIE_RULES if sets else (None,)):
+        parts = sets.get(rule, []) + line_parts
+        if not parts:
+            continue
+        cat = {name: np.concatenate([getattr(p[0], name) for p in parts]) for name in ("pixel", "depth", "order")}
+        row = np.searchsorted(need, cat["pixel"])  # compose over the asked pixels only: it acts per pixel
+        images = [compose(len(need), 1, scene.clear_color, row, cat["depth"], np.concatenate([p[j] for p in parts]),
+                          cat["order"], scene.blend, scene.depth_test, scene.depth_func,
+                          scene.clear_depth).reshape(-1, 4).astype(np.int64)
+                  for j in (1, 2)]
+        here = np.bincount(row, minlength=len(need)) > 0
+        lo = np.where((here & ~covered)[:, None], images[0], np.where(here[:, None], np.minimum(lo, images[0]), lo))
+        hi = np.where((here & ~covered)[:, None], images[1], np.where(here[:, None], np.maximum(hi, images[1]), hi))
+        covered |= here
+        if first is None:
+            first = (cat["pixel"], cat["order"], np.concatenate([p[3] for p in parts]))
+    if first is None:
+        first = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, len(TERMS), 4)))
+    if union:
+        lo, hi, covered = _edge_union(tris, ids, need, lo, hi, covered, position_uncertainty(backend_bits,
+                                                                                             reference_bits), W, H)
+    line_gradient = None
+    if allowance is not None and np.any(allowance > 0):
+        line_gradient = np.floor(allowance)
+        lo = np.clip(lo - line_gradient[ids][:, None].astype(np.int64), 0, 255)
+        hi = np.clip(hi + line_gradient[ids][:, None].astype(np.int64), 0, 255)
+    return PixelBounds(lo, hi, covered, *first, line_gradient=line_gradient)
+
+
+def _fragment_sets(scene: Scene, lines: Primitives, tris: Primitives, layout, reference_bits: int,
+                   backend_bits: int | None, wanted: np.ndarray) -> dict:
+    """Per tie rule (None for lines) the reference's fragments at the wanted pixels ((N,) bool) with their
+    intervals: [(fragments, lo8, hi8, terms)]."""
+    W, H = scene.width, scene.height
     position = position_uncertainty(backend_bits, reference_bits)
     lit_vertex = scene.lighting is not None and layout.stage == "fragment" and scene.lighting.stage != "fragment"
-    sets = {}
+    sets: dict = {}
     for kind, prims in (("lines", lines), ("tris", tris)):
         if len(prims.order) == 0:
             continue
@@ -425,47 +485,19 @@ def pixel_bounds(scene: Scene, reference_bits: int, backend_bits: int | None,
         else:
             table, flat = prims.attributes, prims.flat  # per-fragment lighting: the inputs themselves
         # ties: with blending every tie rule's fragments (sums differ); otherwise one rule, and the edge union
-        # below lets pixels on an edge take the triangle across it
+        # lets pixels on an edge take the triangle across it
         rules = (TIE_RULES if scene.blend != "none" else TIE_RULES[:1]) if kind == "tris" else (None,)
         for rule in rules:
             if kind == "tris":
                 index, xy, weights = triangle_fragments(prims.vertices, reference_bits, W, H, rule)
             else:
                 index, xy, weights = line_fragments(scene, prims, reference_bits)
+            keep = np.flatnonzero(wanted[xy[:, 1] * W + xy[:, 0]])
+            index, xy, weights = index[keep], xy[keep], weights[keep]
             if len(index):
                 f = _fragment_values(scene, prims, table, flat, index, xy, weights, reference_bits, kind == "lines")
                 sets.setdefault(rule, []).append((f, *_widen(f, position, W + H)))
-    clear = np.floor(np.clip(np.asarray(scene.clear_color, np.float64), 0, 1) * 255 + 0.5).astype(np.int64)
-    lo = np.broadcast_to(clear, (W * H, 4)).copy()
-    hi = lo.copy()
-    covered = np.zeros(W * H, bool)
-    line_parts = sets.pop(None, [])
-    first = None
-    for rule in (TIE_RULES if sets else (None,)):
-        parts = sets.get(rule, []) + line_parts
-        if not parts:
-            continue
-        cat = {name: np.concatenate([getattr(p[0], name) for p in parts]) for name in ("pixel", "depth", "order")}
-        images = [compose(W, H, scene.clear_color, cat["pixel"], cat["depth"], np.concatenate([p[j] for p in parts]),
-                          cat["order"], scene.blend, scene.depth_test, scene.depth_func,
-                          scene.clear_depth).reshape(-1, 4).astype(np.int64)
-                  for j in (1, 2)]
-        here = np.bincount(cat["pixel"], minlength=W * H) > 0
-        lo = np.where((here & ~covered)[:, None], images[0], np.where(here[:, None], np.minimum(lo, images[0]), lo))
-        hi = np.where((here & ~covered)[:, None], images[1], np.where(here[:, None], np.maximum(hi, images[1]), hi))
-        covered |= here
-        if first is None:
-            first = (cat["pixel"], cat["order"], np.concatenate([p[3] for p in parts]))
-    if first is None:
-        first = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, len(TERMS), 4)))
-    if len(tris.order) and scene.blend == "none":
-        lo, hi, covered = _edge_union(tris, lo, hi, covered, position, W, H)
-    line_gradient = None
-    if allowance is not None and np.any(allowance > 0):
-        line_gradient = np.floor(allowance)
-        lo = np.clip(lo - line_gradient[:, None].astype(np.int64), 0, 255)
-        hi = np.clip(hi + line_gradient[:, None].astype(np.int64), 0, 255)
-    return PixelBounds(lo, hi, covered, *first, line_gradient=line_gradient)
+    return sets
 
 
 def vertex_rgba8(bound: Interval) -> tuple[np.ndarray, np.ndarray]:

@@ -29,44 +29,49 @@ FLIP_MARGIN = 48
 
 @dataclass
 class Bounds:
-    lo: np.ndarray  # (N, 4) int64 lowest acceptable RGBA8 value per pixel
-    hi: np.ndarray  # (N, 4) int64 highest
+    lo: np.ndarray  # (m, 4) int64 lowest acceptable RGBA8 value, one row per pixel of ids
+    hi: np.ndarray  # (m, 4) int64 highest
     model: PixelBounds | None  # the error model's terms (None: the constant gate)
+    ids: np.ndarray  # (m,) sorted flat pixel ids the rows hold
 
 
 def bounds(scene: Scene, expected: np.ndarray, tolerance: Tolerance, reference_bits: int, backend_bits: int | None,
-           allowance: np.ndarray | None = None) -> Bounds:
-    """Per-pixel [lo, hi] for the (N, 4) flat expected image."""
-    expected = np.asarray(expected, dtype=np.int64)
-    extra = np.zeros(len(expected), np.int64) if allowance is None else np.floor(allowance).astype(np.int64)
+           allowance: np.ndarray | None = None, ids: np.ndarray | None = None) -> Bounds:
+    """Per-pixel [lo, hi] for the (N, 4) flat expected image, at the sorted pixel ids `ids` (default: all)."""
+    ids = np.arange(len(expected)) if ids is None else np.asarray(ids, np.int64)
+    expected = np.asarray(expected[ids], dtype=np.int64)
+    extra = np.zeros(len(ids), np.int64) if allowance is None else np.floor(allowance[ids]).astype(np.int64)
     if not tolerance.shading_model:
         margin = (tolerance.shading_lsb + extra)[:, None]
-        return Bounds(expected - margin, expected + margin, None)
-    model = pixel_bounds(scene, reference_bits, backend_bits, allowance)
+        return Bounds(expected - margin, expected + margin, None, ids)
+    model = pixel_bounds(scene, reference_bits, backend_bits, allowance, ids)
     slack = int(tolerance.shading_slack_lsb)
     lo = np.where(model.covered[:, None], model.lo, expected - extra[:, None]) - slack
     hi = np.where(model.covered[:, None], model.hi, expected + extra[:, None]) + slack
-    return Bounds(np.minimum(lo, expected), np.maximum(hi, expected), model)
+    return Bounds(np.minimum(lo, expected), np.maximum(hi, expected), model, ids)
 
 
-def gate(candidates: np.ndarray, actual: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """(N,) bool: candidates with a channel outside [lo, hi]."""
-    actual = np.asarray(actual)
-    return candidates & ((actual < lo) | (actual > hi)).any(axis=1)
+def gate(actual: np.ndarray, b: Bounds) -> np.ndarray:
+    """(m,) bool: the pixels of b.ids with a channel outside [lo, hi]; actual: the (N, 4) flat image."""
+    a = np.asarray(actual)[b.ids]
+    return ((a < b.lo) | (a > b.hi)).any(axis=1)
 
 
 def excess(actual: np.ndarray, b: Bounds) -> np.ndarray:
-    """(N, 4) LSB by which each channel lies outside its bound (0 inside)."""
-    actual = np.asarray(actual, dtype=np.int64)
-    return np.maximum(np.maximum(b.lo - actual, actual - b.hi), 0)
+    """(m, 4) LSB by which each channel of the pixels of b.ids lies outside its bound (0 inside)."""
+    a = np.asarray(actual, dtype=np.int64)[b.ids]
+    return np.maximum(np.maximum(b.lo - a, a - b.hi), 0)
 
 
 def bound_at(b: Bounds, actual: np.ndarray, pixel: int, width: int) -> dict:
-    """The bound at one pixel, in its channel furthest outside (else its widest channel), and its terms."""
-    out = excess(actual[pixel:pixel + 1], Bounds(b.lo[pixel:pixel + 1], b.hi[pixel:pixel + 1], None))[0]
-    channel = int(np.argmax(out)) if out.any() else int(np.argmax(b.hi[pixel] - b.lo[pixel]))
+    """The bound at one pixel (one of b.ids), in its channel furthest outside (else its widest channel), and its
+    terms."""
+    r = int(np.searchsorted(b.ids, pixel))
+    one = Bounds(b.lo[r:r + 1], b.hi[r:r + 1], None, b.ids[r:r + 1])
+    out = excess(actual, one)[0]
+    channel = int(np.argmax(out)) if out.any() else int(np.argmax(b.hi[r] - b.lo[r]))
     report = {"x": int(pixel % width), "y": int(pixel // width), "channel": "RGBA"[channel],
-              "value": int(actual[pixel, channel]), "lo": int(b.lo[pixel, channel]), "hi": int(b.hi[pixel, channel]),
+              "value": int(actual[pixel, channel]), "lo": int(b.lo[r, channel]), "hi": int(b.hi[r, channel]),
               "model": b.model is not None}
     if b.model is not None:
         report["terms"] = b.model.terms_at(pixel, channel)
