@@ -81,6 +81,7 @@ class LineContext:
     may_pid: np.ndarray = None    # type: ignore[assignment]  segment's fragment (rule 1's "has a fragment")
     touched: np.ndarray = None    # type: ignore[assignment]  segments with differing pixels
     violation: np.ndarray = None  # type: ignore[assignment]
+    unmatched: tuple | None = None  # (per a-row, per diamond-exit row) bool, see _unmatched
     notes: list[str] = field(default_factory=list)
     failed: set = field(default_factory=set)  # segments that break rule 1, 2 or 3
 
@@ -143,6 +144,11 @@ def _lookup(keys: np.ndarray, query: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return keys[pos] == query, pos
 
 
+def _member(query: np.ndarray, keys: np.ndarray) -> np.ndarray:
+    """np.isin(query, keys) for integer keys, by binary search in the sorted keys (np.isin sorts both)."""
+    return _lookup(np.sort(keys), query)[0]
+
+
 @dataclass
 class ExpectedGroups:
     """The diamond-exit fragments per (segment, major coordinate): the column (row) groups rule 1 corresponds."""
@@ -183,7 +189,7 @@ class ExpectedGroups:
         np.maximum.at(e_hi, seg, major)
         used = used.astype(bool)
         used_keys = keys[used]
-        inner = used & np.isin(keys - 1, used_keys) & np.isin(keys + 1, used_keys)
+        inner = used & _lookup(used_keys, keys - 1)[0] & _lookup(used_keys, keys + 1)[0]
         inner_e = ctx.use_e & inner[np.searchsorted(keys, raw)] if len(keys) else ctx.use_e
         near = (xy[:, 0] >= -1) & (xy[:, 0] <= W) & (xy[:, 1] >= -1) & (xy[:, 1] <= H)
         pix_keys = np.unique(_pixel_key(ctx, seg[near], xy[near]))
@@ -209,11 +215,16 @@ def fits_segment(ctx: LineContext, seg: np.ndarray, xy: np.ndarray) -> np.ndarra
     """Whether a pixel could be a fragment of the segment under rule 1: within one unit in x and y of one of its
     diamond-exit fragments, or, for a segment without any, of a pixel holding an endpoint."""
     g = ctx.groups
-    ok = np.zeros(len(seg), bool)
+    # a neighbour's key is the pixel's plus a constant: sorted once, every lookup searches sorted queries
+    base = _pixel_key(ctx, seg, xy)
+    order = np.argsort(base, kind="stable")
+    base = base[order]
+    found = np.zeros(len(seg), bool)
     for dx in (-1, 0, 1):
         for dy in (-1, 0, 1):
-            p = xy + np.array([dx, dy])
-            ok |= _lookup(g.pix_keys, _pixel_key(ctx, seg, p))[0]
+            found |= _lookup(g.pix_keys, base + dy * (ctx.W + 2) + dx)[0]
+    ok = np.empty(len(seg), bool)
+    ok[order] = found
     near_end = np.all(np.abs(xy[:, None, :] - g.ends[seg]) <= 1, axis=2).any(axis=1)
     return ok | (~g.has_e[seg] & near_end)
 
@@ -272,30 +283,32 @@ def rule1_correspondence(ctx: LineContext) -> list[Finding]:
     bad_keys = g.keys[corr.bad_g]
     e_missing = ctx.use_e & _lookup(bad_keys, ctx.seg_e * _KEY + e_major + _OFF)[0]
     findings = []
-    for i in ctx.touched.tolist():
-        sel = (seg == i) & corr.bad_a
-        miss = e_missing & (ctx.seg_e == i)
-        if not sel.any() and not miss.any():
-            continue
+    # seg and seg_e are sorted by segment: each segment's rows are one slice
+    a_bounds = np.searchsorted(seg, np.arange(ctx.n_seg + 1))
+    e_bounds = ctx.groups.e_bounds
+    blamed = np.union1d(seg[corr.bad_a], ctx.seg_e[e_missing])
+    for i in ctx.touched[np.isin(ctx.touched, blamed)].tolist():
+        sel = a_bounds[i] + np.flatnonzero(corr.bad_a[a_bounds[i]:a_bounds[i + 1]])
+        miss = e_bounds[i] + np.flatnonzero(e_missing[e_bounds[i]:e_bounds[i + 1]])
         ctx.failed.add(i)
         d = int(corr.offset[i])
         exy, e_use, e_pid = ctx.expected_of(i)
         em, _ = ctx.major(np.full(len(exy), i), exy)
-        if sel.any():
+        if len(sel):
             near = np.abs(em[:, None] - (m[sel] - d)[None, :]).min(axis=1) <= 1
             shift = f" (offset {d:+d} along the major axis)" if d else ""
             findings.append(Finding(
                 VIOLATION, "rule 1",
-                f"rule 1: {ctx.name(i)}: {int(sel.sum())} fragment(s) more than one unit from the corresponding "
+                f"rule 1: {ctx.name(i)}: {len(sel)} fragment(s) more than one unit from the corresponding "
                 f"diamond-exit fragment{shift}, e.g. {tuple(int(v) for v in xy[sel][0])}",
                 frag_xy(xy[sel]), ctx.prim(i), frag_xy(exy[near])))
             ctx.mark(pid[sel])
             ctx.mark(e_pid[e_use & near])
-        if miss.any():
+        if len(miss):
             mxy = ctx.xy_e[miss]
             findings.append(Finding(
                 VIOLATION, "rule 1",
-                f"rule 1: {ctx.name(i)}: {int(miss.sum())} diamond-exit fragment(s) inside the segment have no "
+                f"rule 1: {ctx.name(i)}: {len(miss)} diamond-exit fragment(s) inside the segment have no "
                 f"corresponding fragment, e.g. {tuple(int(v) for v in mxy[0])} (rule 2's one-fragment allowance is "
                 f"for the first and last fragments: 14.5.1 allows other algorithms for the initial and final "
                 f"conditions)", frag_xy(mxy), ctx.prim(i), frag_xy(mxy)))
@@ -303,18 +316,42 @@ def rule1_correspondence(ctx: LineContext) -> list[Finding]:
     return findings
 
 
+def _unmatched(ctx: LineContext) -> tuple[np.ndarray, np.ndarray]:
+    """(per a-row, per diamond-exit row) bool: the backend's fragment is not one of its segment's counted
+    diamond-exit fragments, and the counted diamond-exit fragment is not one of the segment's produced ones
+    (computed once for every segment)."""
+    if ctx.unmatched is None:
+        a_key = ctx.a_seg * ctx.N + ctx.a_pid
+        e_key = ctx.seg_e * ctx.N + ctx.pid_e
+        ctx.unmatched = (~_member(a_key, e_key[ctx.use_e]), ctx.use_e & ~_member(e_key, a_key))
+    return ctx.unmatched
+
+
 def _extra_missing(ctx: LineContext, i: int):
-    pid, _, _ = ctx.frags_of(i)
-    _, e_use, e_pid = ctx.expected_of(i)
-    counted = e_pid[e_use]
-    return pid[~np.isin(pid, counted)], counted[~np.isin(counted, pid)]
+    """The segment's produced fragments that diamond-exit does not have, and its counted diamond-exit fragments
+    that it did not produce (pixel ids, in row order)."""
+    extra, missing = _unmatched(ctx)
+    a_sl = slice(ctx.a_bounds[i], ctx.a_bounds[i + 1])
+    e_sl = slice(ctx.groups.e_bounds[i], ctx.groups.e_bounds[i + 1])
+    return ctx.a_pid[a_sl][extra[a_sl]], ctx.pid_e[e_sl][missing[e_sl]]
+
+
+def _per_segment(values: np.ndarray, bounds: np.ndarray, segments: np.ndarray) -> np.ndarray:
+    """Sums of values over each segment's slice bounds[i]:bounds[i + 1], for the given segments."""
+    total = np.r_[0, np.cumsum(values, dtype=np.int64)]
+    return total[bounds[segments + 1]] - total[bounds[segments]]
 
 
 def rule2_count(ctx: LineContext) -> list[Finding]:
     """Rule 2: the count differs by at most one (wide lines: by one column group); movable fragments may be
     another segment's and optional ones this segment's."""
     findings = []
-    for i in ctx.touched.tolist():
+    t = ctx.touched
+    total = _per_segment(ctx.a_hits, ctx.a_bounds, t)
+    want = _per_segment(ctx.use_e, ctx.groups.e_bounds, t)
+    low, high = total - _per_segment(ctx.a_movable, ctx.a_bounds, t), total + ctx.optional[t]
+    off = (want < low - ctx.slack) | (want > high + ctx.slack)  # the segments the loop below reports
+    for i in t[off].tolist():
         sl = slice(ctx.a_bounds[i], ctx.a_bounds[i + 1])
         total = int(ctx.a_hits[sl].sum())
         low, high = total - int(ctx.a_movable[sl].sum()), total + int(ctx.optional[i])
@@ -352,7 +389,12 @@ def rule3_columns(ctx: LineContext) -> list[Finding]:
     """Rule 3: no two fragments in one column (row); wide lines: at most `width` per column. A fragment another
     segment fits counts with the hits this one keeps in every reading (additive blending counts them)."""
     findings = []
-    for i in ctx.touched.tolist():
+    # the segments with a crowded column, all at once: (segment, major) keys summing the hits kept
+    xy_a = np.stack([ctx.a_pid % ctx.W, ctx.a_pid // ctx.W], axis=1)
+    keys, where = np.unique(ctx.a_seg * _KEY + ctx.major(ctx.a_seg, xy_a)[0] + _OFF, return_inverse=True)
+    per_key = np.bincount(where.reshape(-1), weights=ctx.a_kept, minlength=len(keys))
+    crowded_segments = np.unique(keys[per_key > ctx.width] // _KEY)
+    for i in ctx.touched[np.isin(ctx.touched, crowded_segments)].tolist():
         mj = 0 if ctx.x_major[i] else 1
         pid, xy, _ = ctx.frags_of(i)
         sl = slice(ctx.a_bounds[i], ctx.a_bounds[i + 1])
@@ -381,7 +423,9 @@ def allowed_deviations(ctx: LineContext) -> list[tuple[Finding, np.ndarray]]:
     the count difference (rule 2). Returned with their pixel ids: kept only where no violation claims them."""
     out = []
     W = ctx.W
-    for i in ctx.touched.tolist():
+    extra, missing = _unmatched(ctx)
+    deviating = np.union1d(ctx.a_seg[extra], ctx.seg_e[missing])  # the others have nothing to name
+    for i in ctx.touched[np.isin(ctx.touched, deviating)].tolist():
         if i in ctx.failed:
             continue
         mj = 0 if ctx.x_major[i] else 1

@@ -94,10 +94,8 @@ def _candidates(ctx: LineContext, relevant: np.ndarray) -> _Candidates:
     W, n_seg = ctx.W, ctx.n_seg
     capture = CAPTURE_PX + (ctx.width - 1) / 2
     v0, v1 = ctx.lines.vertices[:, 0] / ctx.s, ctx.lines.vertices[:, 1] / ctx.s
-    cs, cx, cy, cd = segment_neighbourhood(v0, v1, capture, W, ctx.H)
+    cs, cx, cy, cd = segment_neighbourhood(v0, v1, capture, W, ctx.H, relevant)
     cp = cy * W + cx
-    keep = relevant[cp]
-    cs, cp, cd = cs[keep], cp[keep], cd[keep]
     e = ctx.use_e
     exp_keys, where = np.unique(ctx.pid_e[e] * n_seg + ctx.seg_e[e], return_index=True)
     exp_inner = ctx.groups.inner_e[e][where]

@@ -23,11 +23,13 @@ def point_segment_distance(px: np.ndarray, py: np.ndarray, p0: np.ndarray, p1: n
     return np.hypot(rx - t * d[:, 0], ry - t * d[:, 1])
 
 
-def segment_neighbourhood(p0: np.ndarray, p1: np.ndarray, radius: float, width: int, height: int
-                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def segment_neighbourhood(p0: np.ndarray, p1: np.ndarray, radius: float, width: int, height: int,
+                          where: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Pixels of the viewport whose centre lies within `radius` (inclusive) of segment p0[i] -> p1[i].
 
-    p0, p1: (n, 2) float window coordinates. Returns (segment index, x, y, distance), one row per (segment, pixel)."""
+    p0, p1: (n, 2) float window coordinates; where: (width * height,) bool, only those pixels (the rows at the
+    others dropped before any distance is computed). Returns (segment index, x, y, distance), one row per
+    (segment, pixel)."""
     p0 = np.asarray(p0, dtype=np.float64).reshape(-1, 2)
     p1 = np.asarray(p1, dtype=np.float64).reshape(-1, 2)
     n = len(p0)
@@ -75,6 +77,8 @@ def segment_neighbourhood(p0: np.ndarray, p1: np.ndarray, radius: float, width: 
         x = np.where(xm, col, row)
         y = np.where(xm, row, col)
         inside = (x >= 0) & (x < width) & (y >= 0) & (y < height)
+        if where is not None:
+            inside[inside] = where[y[inside] * width + x[inside]]
         s, x, y = s[inside], x[inside], y[inside]
         dist = point_segment_distance(x + 0.5, y + 0.5, p0[s], p1[s])
         near = dist <= radius
