@@ -23,7 +23,7 @@ from . import shading
 from .causes import explain_causes
 from .coverage import classify_triangles, triangle_edges
 from .lines import classify_lines
-from .pixels import PixelFacts, pixel_facts, reference_coverage
+from .pixels import PixelFacts, TriangleRaster, pixel_facts, reference_coverage
 from .proximity import near_mask
 from .tolerance import default_tolerance, tie_band
 from .verdict import (CATEGORIES, CATEGORY_INDEX, CAUSE_CATEGORIES, FAIL, PASS, PASS_ALLOWED, Finding, PixelReport,
@@ -161,7 +161,8 @@ def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: T
 
     lines, tris, layout = window_primitives(scene, reference_bits)
     has_lines, has_tris = len(lines.order) > 0, len(tris.order) > 0
-    covered, tri_foot = reference_coverage(scene, expected, lines, tris, reference_bits, facts.differs)
+    raster = TriangleRaster(tris.vertices, reference_bits, W, H)  # the triangles' fragments, rasterized once
+    covered, tri_foot = reference_coverage(scene, expected, lines, tris, raster, facts.differs)
     facts = dataclasses.replace(facts, covered_e=covered)  # covered: the reference's fragments, never values
     findings: list[Finding] = []
     notes: list[str] = []
@@ -216,7 +217,7 @@ def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: T
             allowance = lr.allowance
     if has_tris:
         tr = classify_triangles(scene, facts, tris, layout, band, tri_region, tolerance.shading_lsb,
-                                reference_bits)
+                                reference_bits, raster)
         cats[tr.gap] = CATEGORY_INDEX["gap"]
         cats[tr.double] = CATEGORY_INDEX["double hit"]
         cats[tr.ownership] = CATEGORY_INDEX["edge ownership"]
@@ -236,7 +237,7 @@ def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: T
         p0, p1, _ = triangle_edges(tris)
         candidates &= ~near_mask(p0, p1, INTERIOR_MARGIN_PX, W, H)
     limits = shading.bounds(scene, facts.expected, tolerance, reference_bits, subpixel_bits, allowance,
-                            np.flatnonzero(candidates))  # the bound only where it is asked
+                            np.flatnonzero(candidates), raster)  # the bound only where it is asked
     outside = shading.excess(facts.actual, limits).max(axis=1)
     over_rows = shading.gate(facts.actual, limits)
     over_ids = limits.ids[over_rows]

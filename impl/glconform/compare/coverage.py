@@ -26,9 +26,9 @@ import numpy as np
 
 from ..reference.framebuffer import to_unorm8
 from ..reference.geometry import AttributeLayout, Primitives
-from ..reference.triangles import triangle_fragments
 from ..scene import Scene
-from .pixels import PixelFacts, hit_counts
+from .keys import unique
+from .pixels import PixelFacts, TriangleRaster, hit_counts
 from .proximity import box_pairs, near_any, near_points
 from .verdict import Finding
 
@@ -111,7 +111,7 @@ def mesh_edges(tris: Primitives, bits: int) -> MeshEdges:
 
 
 def _neighbours(pids: np.ndarray, facts: PixelFacts, tris: Primitives, colours: np.ndarray, band: float,
-                bits: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                raster: TriangleRaster) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(pixel, triangle) pairs for the triangles with an edge within NEIGHBOUR_PX of each pixel centre (a triangle
     that takes a pixel it should not is that close), with the RGBA8 colour the triangle gives the pixel
     (perspective-correct barycentrics at the centre, clamped to the triangle) and whether the centre lies in the
@@ -126,11 +126,11 @@ def _neighbours(pids: np.ndarray, facts: PixelFacts, tris: Primitives, colours: 
     # and the triangles that hold the centre well inside: where triangles overlap (depth test, later triangles on
     # top), moving one triangle's edge shows the one underneath, whose own edges may be far away
     w2 = tris.window[:, :, :2]
-    over = np.unique(box_pairs(pids, w2.min(axis=1) - 1.0, w2.max(axis=1) + 1.0, W, H)[1])  # snapping moves < 1 px
-    t_in, xy_in, _ = triangle_fragments(tris.vertices[over], bits, W, H)
+    over = unique(box_pairs(pids, w2.min(axis=1) - 1.0, w2.max(axis=1) + 1.0, W, H)[1])  # snapping moves < 1 px
+    t_in, xy_in, _ = raster.fragments(over)
     pid_in = xy_in[:, 1] * W + xy_in[:, 0]
     hold = want[pid_in]
-    pairs = np.unique(np.concatenate([near_keys, pid_in[hold] * n + over[t_in[hold]]]))
+    pairs = unique(np.concatenate([near_keys, pid_in[hold] * n + over[t_in[hold]]]))
     pid, tri = pairs // n, pairs % n
     w = tris.window[tri, :, :2]
     c = np.stack([pid % W + 0.5, pid // W + 0.5], axis=1)
@@ -151,7 +151,7 @@ def _neighbours(pids: np.ndarray, facts: PixelFacts, tris: Primitives, colours: 
 
 
 def _other_fragments(pids: np.ndarray, in_band: np.ndarray, facts: PixelFacts, tris: Primitives,
-                     colours: np.ndarray | None, band: float, shading_lsb: int, bits: int) -> np.ndarray:
+                     colours: np.ndarray | None, band: float, shading_lsb: int, raster: TriangleRaster) -> np.ndarray:
     """For pixels covered in both images whose colour differs beyond the gate: whether the difference is which
     triangle produced the pixel rather than how it was shaded.
     - centre in the tie band: two triangles hold it (within the band) and give it colours more than the gate
@@ -163,7 +163,7 @@ def _other_fragments(pids: np.ndarray, in_band: np.ndarray, facts: PixelFacts, t
     if colours is None or len(pids) == 0 or len(tris.order) < 2:
         return out
     N = facts.width * facts.height
-    pid, tri, c, inside = _neighbours(pids, facts, tris, colours, band, bits)
+    pid, tri, c, inside = _neighbours(pids, facts, tris, colours, band, raster)
     hit = np.zeros(N, bool)
     # tie band: spread of the colours of the triangles holding the centre
     sel = inside & in_band[pid]
@@ -240,7 +240,7 @@ def shared_edge_centres(tris: Primitives, bits: int, band: float, width: int, he
     e = ids[seg]
     n_rows = uses[e]
     rows = order[np.repeat(first[e], n_rows) + np.arange(n_rows.sum()) - np.repeat(np.cumsum(n_rows) - n_rows, n_rows)]
-    sharing = np.unique(np.repeat(pid, n_rows) * max(len(tris.order), 1) + edges.triangle[rows])
+    sharing = unique(np.repeat(pid, n_rows) * max(len(tris.order), 1) + edges.triangle[rows])
     if not near.any():
         return SharedCentres(on_edge, near, sharing)
     boundary = ~edges.shared
@@ -251,22 +251,23 @@ def shared_edge_centres(tris: Primitives, bits: int, band: float, width: int, he
 
 
 def _pair_colours(pids: np.ndarray, facts: PixelFacts, tris: Primitives, colours: np.ndarray, band: float,
-                  bits: int, sharing: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                  raster: TriangleRaster, sharing: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(pixel, colour, shares the edge) for the triangles near each pixel (see _neighbours), the colour in RGBA8
     or, for a backend without destination alpha, RGB."""
-    pid, tri, c, _ = _neighbours(pids, facts, tris, colours, band, bits)
+    pid, tri, c, _ = _neighbours(pids, facts, tris, colours, band, raster)
     return pid, c[:, :4 if facts.alpha_compared else 3], np.isin(pid * max(len(tris.order), 1) + tri, sharing)
 
 
 def _additive_hits(pids: np.ndarray, facts: PixelFacts, tris: Primitives, colours: np.ndarray | None, band: float,
-                   shading_lsb: int, bits: int, sharing: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                   shading_lsb: int, raster: TriangleRaster, sharing: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
     """Additive blending, triangles of different colours: (gap, double) for centres near a shared edge whose value
     is the expected one less, or plus, the colour a triangle sharing the edge gives the centre (one hit fewer or
     one more; the sum saturates at 255)."""
     none = np.zeros(len(pids), bool)
     if colours is None or len(pids) == 0:
         return none, none.copy()
-    pid, c, pair = _pair_colours(pids, facts, tris, colours, band, bits, sharing)
+    pid, c, pair = _pair_colours(pids, facts, tris, colours, band, raster, sharing)
     pid, c = pid[pair], c[pair]
     k = c.shape[1]
     e, a, clear = facts.expected[pid, :k], facts.actual[pid, :k], facts.clear[:k]
@@ -281,14 +282,14 @@ def _additive_hits(pids: np.ndarray, facts: PixelFacts, tris: Primitives, colour
 
 
 def _beneath(pids: np.ndarray, facts: PixelFacts, tris: Primitives, colours: np.ndarray | None, band: float,
-             shading_lsb: int, bits: int, sharing: np.ndarray) -> np.ndarray:
+             shading_lsb: int, raster: TriangleRaster, sharing: np.ndarray) -> np.ndarray:
     """For centres near a shared edge, covered in both images with colours beyond the gate: whether the backend
     shows a triangle that does not share the edge (what lies beneath the mesh) and neither triangle that does:
     the centre was produced by neither of them, a gap (14.6.1 "neither = gap" where colours tell triangles apart)."""
     out = np.zeros(len(pids), bool)
     if colours is None or len(pids) == 0:
         return out
-    pid, c, pair = _pair_colours(pids, facts, tris, colours, band, bits, sharing)
+    pid, c, pair = _pair_colours(pids, facts, tris, colours, band, raster, sharing)
     shows = np.abs(c - facts.actual[pid, :c.shape[1]]).max(axis=1) <= shading_lsb
     N = facts.width * facts.height
     other = np.zeros(N, bool)
@@ -315,9 +316,12 @@ def _judged_note(facts: PixelFacts, counting: bool) -> str | None:
 
 
 def classify_triangles(scene: Scene, facts: PixelFacts, tris: Primitives, layout: AttributeLayout, band: float,
-                       region: np.ndarray, shading_lsb: int, bits: int) -> TriangleResult:
-    """bits: the subpixel bits tris.vertices are snapped to (the reference's)."""
+                       region: np.ndarray, shading_lsb: int, bits: int,
+                       raster: TriangleRaster | None = None) -> TriangleResult:
+    """bits: the subpixel bits tris.vertices are snapped to (the reference's); raster: their fragments, shared
+    with the comparison's other steps."""
     W, H = facts.width, facts.height
+    raster = TriangleRaster(tris.vertices, bits, W, H) if raster is None else raster
     notes: list[str] = []
     p0, p1, _ = triangle_edges(tris)
     differs = facts.differs & region
@@ -347,11 +351,11 @@ def classify_triangles(scene: Scene, facts: PixelFacts, tris: Primitives, layout
     if not counting:  # colour tells triangles apart: a centre showing what lies beneath the mesh is a gap too
         g = np.flatnonzero(judged & facts.covered_a & (facts.diff > shading_lsb))
         if facts.additive:  # one hit fewer or more of a triangle sharing the edge
-            fewer, more = _additive_hits(g, facts, tris, colours, band, shading_lsb, bits, shared.sharing)
+            fewer, more = _additive_hits(g, facts, tris, colours, band, shading_lsb, raster, shared.sharing)
             gap[g[fewer]] = True
             double[g[more]] = True
         else:
-            gap[g[_beneath(g, facts, tris, colours, band, shading_lsb, bits, shared.sharing)]] = True
+            gap[g[_beneath(g, facts, tris, colours, band, shading_lsb, raster, shared.sharing)]] = True
     if judged.any() and (note := _judged_note(facts, counting)):
         notes.append(note)
     cdiff = differs & (count_e != count_a) & ~double & ~gap
@@ -359,7 +363,7 @@ def classify_triangles(scene: Scene, facts: PixelFacts, tris: Primitives, layout
     # band, coverage outside it), else left to the shading gates
     q = np.flatnonzero(differs & ~cdiff & ~gap & ~double & facts.covered_e & facts.covered_a
                        & (facts.diff > shading_lsb))
-    cdiff[q[_other_fragments(q, in_band, facts, tris, colours, band, shading_lsb, bits)]] = True
+    cdiff[q[_other_fragments(q, in_band, facts, tris, colours, band, shading_lsb, raster)]] = True
     ownership = cdiff & in_band
     coverage = cdiff & ~in_band
     handled = gap | double | ownership | coverage

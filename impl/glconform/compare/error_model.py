@@ -34,9 +34,11 @@ from ..reference.framebuffer import compose
 from ..reference.geometry import Primitives, window_primitives
 from ..reference.lighting import _dot, _normalize, _toward, light_positions, shade, shared_terms
 from ..reference.renderer import line_fragments
-from ..reference.triangles import TIE_RULES, triangle_fragments
+from ..reference.triangles import TIE_RULES
 from ..scene import Lighting, Scene
-from .proximity import near_any
+from .keys import unique
+from .pixels import TriangleRaster
+from .proximity import box_pairs, near_any
 
 # Relative accuracy of one float32 operation of the lighting equation, with room for the approximations GL
 # implementations use (rsqrt, exp2/log2 for pow): 2^-20, about 16 float32 ulps. (GL 2.1 section 2.1.1 asks for
@@ -376,7 +378,7 @@ def _grown(ids: np.ndarray, width: int, height: int) -> np.ndarray:
     for dx, dy in _STEPS:
         ok = (x + dx >= 0) & (x + dx < width) & (y + dy >= 0) & (y + dy < height)
         out.append(ids[ok] + dy * width + dx)
-    return np.unique(np.concatenate(out))
+    return unique(np.concatenate(out))
 
 
 _STEPS = ((1, 0), (-1, 0), (0, 1), (0, -1))
@@ -414,13 +416,15 @@ def position_uncertainty(backend_bits: int | None, reference_bits: int) -> float
 
 
 def pixel_bounds(scene: Scene, reference_bits: int, backend_bits: int | None,
-                 allowance: np.ndarray | None = None, ids: np.ndarray | None = None) -> PixelBounds:
+                 allowance: np.ndarray | None = None, ids: np.ndarray | None = None,
+                 raster: TriangleRaster | None = None) -> PixelBounds:
     """The acceptable RGBA8 interval of every pixel of the scene (see the module docstring), or with `ids` (sorted
     flat pixel ids) of those pixels only: rows of lo, hi and covered follow ids. A pixel's bound depends on its own
     fragments and its 4-neighbours' only, so only the fragments there are evaluated.
 
     backend_bits: the subpixel precision the backend snaps to (None: it does not snap); allowance: (N,) extra LSB
-    per side granted to line pixels (the line-gradient allowance of compare.lines)."""
+    per side granted to line pixels (the line-gradient allowance of compare.lines); raster: the comparison's
+    triangle fragments, when they are these triangles'."""
     W, H = scene.width, scene.height
     ids = np.arange(W * H) if ids is None else np.asarray(ids, np.int64)
     model = _model_scene(scene)
@@ -429,7 +433,9 @@ def pixel_bounds(scene: Scene, reference_bits: int, backend_bits: int | None,
     need = _grown(ids, W, H) if union else ids
     wanted = np.zeros(W * H, bool)
     wanted[need] = True
-    sets = _fragment_sets(scene, lines, tris, layout, reference_bits, backend_bits, wanted)
+    if raster is None or not raster.holds(tris.vertices, reference_bits):
+        raster = TriangleRaster(tris.vertices, reference_bits, W, H)
+    sets = _fragment_sets(scene, lines, tris, layout, raster, backend_bits, need, wanted)
     clear = np.floor(np.clip(np.asarray(scene.clear_color, np.float64), 0, 1) * 255 + 0.5).astype(np.int64)
     lo = np.broadcast_to(clear, (len(need), 4)).copy()
     hi = lo.copy()
@@ -465,11 +471,15 @@ def pixel_bounds(scene: Scene, reference_bits: int, backend_bits: int | None,
     return PixelBounds(lo, hi, covered, *first, line_gradient=line_gradient)
 
 
-def _fragment_sets(scene: Scene, lines: Primitives, tris: Primitives, layout, reference_bits: int,
-                   backend_bits: int | None, wanted: np.ndarray) -> dict:
-    """Per tie rule (None for lines) the reference's fragments at the wanted pixels ((N,) bool) with their
-    intervals: [(fragments, lo8, hi8, terms)]."""
+def _fragment_sets(scene: Scene, lines: Primitives, tris: Primitives, layout, raster: TriangleRaster,
+                   backend_bits: int | None, need: np.ndarray, wanted: np.ndarray) -> dict:
+    """Per tie rule (None for lines) the reference's fragments at the wanted pixels (sorted ids `need`, and as
+    an (N,) bool mask) with their intervals: [(fragments, lo8, hi8, terms)]."""
     W, H = scene.width, scene.height
+    reference_bits = raster.bits
+    # the triangles that may cover a wanted pixel: their bounding boxes hold it (snapping moves less than a pixel)
+    w = tris.window[:, :, :2]
+    near = unique(box_pairs(need, w.min(axis=1) - 1.0, w.max(axis=1) + 1.0, W, H)[1]) if len(tris.order) else None
     position = position_uncertainty(backend_bits, reference_bits)
     lit_vertex = scene.lighting is not None and layout.stage == "fragment" and scene.lighting.stage != "fragment"
     sets: dict = {}
@@ -489,7 +499,8 @@ def _fragment_sets(scene: Scene, lines: Primitives, tris: Primitives, layout, re
         rules = (TIE_RULES if scene.blend != "none" else TIE_RULES[:1]) if kind == "tris" else (None,)
         for rule in rules:
             if kind == "tris":
-                index, xy, weights = triangle_fragments(prims.vertices, reference_bits, W, H, rule)
+                index, xy, weights = raster.fragments(near, rule)
+                index = near[index]
             else:
                 index, xy, weights = line_fragments(scene, prims, reference_bits)
             keep = np.flatnonzero(wanted[xy[:, 1] * W + xy[:, 0]])

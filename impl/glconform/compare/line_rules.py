@@ -28,6 +28,7 @@ import numpy as np
 
 from ..reference.geometry import Primitives
 from ..scene import Scene
+from .keys import lookup, member, unique
 from .pixels import PixelFacts
 from .verdict import Finding
 
@@ -41,12 +42,12 @@ _KEY = np.int64(1 << 31)
 
 
 def pixel_xy(pids: np.ndarray, width: int) -> tuple[tuple[int, int], ...]:
-    pids = np.unique(pids)[:MAX_FINDING_PIXELS]
-    return tuple((int(p % width), int(p // width)) for p in pids)
+    pids = unique(np.asarray(pids, dtype=np.int64))[:MAX_FINDING_PIXELS]
+    return tuple(zip((pids % width).tolist(), (pids // width).tolist()))
 
 
 def frag_xy(frags: np.ndarray) -> tuple[tuple[int, int], ...]:
-    return tuple((int(x), int(y)) for x, y in frags[:MAX_FINDING_PIXELS])
+    return tuple(map(tuple, np.asarray(frags[:MAX_FINDING_PIXELS], dtype=np.int64).reshape(-1, 2).tolist()))
 
 
 @dataclass
@@ -136,19 +137,6 @@ def _reduce(keys: np.ndarray, values: np.ndarray, op) -> tuple[np.ndarray, np.nd
     return keys[starts], op.reduceat(values, starts)
 
 
-def _lookup(keys: np.ndarray, query: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(found, position) of each query in sorted keys."""
-    if len(keys) == 0:
-        return np.zeros(len(query), bool), np.zeros(len(query), np.int64)
-    pos = np.clip(np.searchsorted(keys, query), 0, len(keys) - 1)
-    return keys[pos] == query, pos
-
-
-def _member(query: np.ndarray, keys: np.ndarray) -> np.ndarray:
-    """np.isin(query, keys) for integer keys, by binary search in the sorted keys (np.isin sorts both)."""
-    return _lookup(np.sort(keys), query)[0]
-
-
 @dataclass
 class ExpectedGroups:
     """The diamond-exit fragments per (segment, major coordinate): the column (row) groups rule 1 corresponds."""
@@ -189,10 +177,10 @@ class ExpectedGroups:
         np.maximum.at(e_hi, seg, major)
         used = used.astype(bool)
         used_keys = keys[used]
-        inner = used & _lookup(used_keys, keys - 1)[0] & _lookup(used_keys, keys + 1)[0]
+        inner = used & lookup(used_keys, keys - 1)[0] & lookup(used_keys, keys + 1)[0]
         inner_e = ctx.use_e & inner[np.searchsorted(keys, raw)] if len(keys) else ctx.use_e
         near = (xy[:, 0] >= -1) & (xy[:, 0] <= W) & (xy[:, 1] >= -1) & (xy[:, 1] <= H)
-        pix_keys = np.unique(_pixel_key(ctx, seg[near], xy[near]))
+        pix_keys = unique(_pixel_key(ctx, seg[near], xy[near]))
         ends = np.floor(ctx.lines.vertices / ctx.s).astype(np.int64)
         size = np.where(ctx.x_major[g_seg], H, W)
         whole = (all_used > 0) & (lo >= 1) & (hi <= size - 2)
@@ -201,7 +189,7 @@ class ExpectedGroups:
 
     def group(self, seg: np.ndarray, major: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(exists, lo, hi) of the group of each (segment, major coordinate)."""
-        found, pos = _lookup(self.keys, seg * _KEY + major + _OFF)
+        found, pos = lookup(self.keys, seg * _KEY + major + _OFF)
         if len(self.keys) == 0:
             return found, pos, pos
         return found, self.lo[pos], self.hi[pos]
@@ -222,7 +210,7 @@ def fits_segment(ctx: LineContext, seg: np.ndarray, xy: np.ndarray) -> np.ndarra
     found = np.zeros(len(seg), bool)
     for dx in (-1, 0, 1):
         for dy in (-1, 0, 1):
-            found |= _lookup(g.pix_keys, base + dy * (ctx.W + 2) + dx)[0]
+            found |= lookup(g.pix_keys, base + dy * (ctx.W + 2) + dx)[0]
     ok = np.empty(len(seg), bool)
     ok[order] = found
     near_end = np.all(np.abs(xy[:, None, :] - g.ends[seg]) <= 1, axis=2).any(axis=1)
@@ -260,7 +248,7 @@ def _correspond(ctx: LineContext, seg, xy, m, n) -> _Correspondence:
         ok_in = found & (n >= lo - 1) & (n <= hi + 1)
         past = ~found & ((m - d == g.e_hi[seg] + 1) | (m - d == g.e_lo[seg] - 1) | ~g.has_e[seg])
         bad_a = ~(ok_in | (past & ends_ok))
-        has, pos = _lookup(fill, g.keys + d)
+        has, pos = lookup(fill, g.keys + d)
         bad_g = inner_g & ~(has & (fill_count[pos] >= need)) if len(fill) else inner_g
         score = np.bincount(seg[bad_a], minlength=ctx.n_seg) + np.bincount(g.g_seg[bad_g], minlength=ctx.n_seg)
         results.append((score, bad_a, bad_g))
@@ -281,7 +269,7 @@ def rule1_correspondence(ctx: LineContext) -> list[Finding]:
     g = ctx.groups
     e_major, _ = ctx.major(ctx.seg_e, ctx.xy_e)
     bad_keys = g.keys[corr.bad_g]
-    e_missing = ctx.use_e & _lookup(bad_keys, ctx.seg_e * _KEY + e_major + _OFF)[0]
+    e_missing = ctx.use_e & lookup(bad_keys, ctx.seg_e * _KEY + e_major + _OFF)[0]
     findings = []
     # seg and seg_e are sorted by segment: each segment's rows are one slice
     a_bounds = np.searchsorted(seg, np.arange(ctx.n_seg + 1))
@@ -323,7 +311,7 @@ def _unmatched(ctx: LineContext) -> tuple[np.ndarray, np.ndarray]:
     if ctx.unmatched is None:
         a_key = ctx.a_seg * ctx.N + ctx.a_pid
         e_key = ctx.seg_e * ctx.N + ctx.pid_e
-        ctx.unmatched = (~_member(a_key, e_key[ctx.use_e]), ctx.use_e & ~_member(e_key, a_key))
+        ctx.unmatched = (~member(a_key, e_key[ctx.use_e]), ctx.use_e & ~member(e_key, a_key))
     return ctx.unmatched
 
 
@@ -393,7 +381,7 @@ def rule3_columns(ctx: LineContext) -> list[Finding]:
     xy_a = np.stack([ctx.a_pid % ctx.W, ctx.a_pid // ctx.W], axis=1)
     keys, where = np.unique(ctx.a_seg * _KEY + ctx.major(ctx.a_seg, xy_a)[0] + _OFF, return_inverse=True)
     per_key = np.bincount(where.reshape(-1), weights=ctx.a_kept, minlength=len(keys))
-    crowded_segments = np.unique(keys[per_key > ctx.width] // _KEY)
+    crowded_segments = unique(keys[per_key > ctx.width] // _KEY)
     for i in ctx.touched[np.isin(ctx.touched, crowded_segments)].tolist():
         mj = 0 if ctx.x_major[i] else 1
         pid, xy, _ = ctx.frags_of(i)

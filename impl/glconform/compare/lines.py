@@ -34,6 +34,7 @@ from ..scene import Scene
 from . import line_rules
 from .line_rules import ALLOWED, VIOLATION  # noqa: F401 (the line categories, re-exported)
 from .line_rules import ExpectedGroups, LineContext, fits_segment
+from .keys import unique
 from .pixels import PixelFacts, hit_counts
 from .proximity import segment_neighbourhood
 from .verdict import Finding
@@ -263,7 +264,7 @@ def classify_lines(scene: Scene, facts: PixelFacts, lines: Primitives, layout: A
     # the segments a differing pixel was given to, and those that expect one (with additive blending a pixel read
     # short of hits may still hold a fragment: the segment that lost it is touched too)
     expects_diff = ctx.use_e & ctx.line_diff[ctx.pid_e]
-    ctx.touched = np.unique(np.concatenate([ctx.a_seg[ctx.line_diff[ctx.a_pid]], ctx.seg_e[expects_diff]]))
+    ctx.touched = unique(np.concatenate([ctx.a_seg[ctx.line_diff[ctx.a_pid]], ctx.seg_e[expects_diff]]))
 
     # shading allowance: t stepped along the major axis instead of projected (see compare.tolerance)
     allowance = np.zeros(N)

@@ -42,6 +42,37 @@ class PixelFacts:
         return self.diff > 0
 
 
+class TriangleRaster:
+    """The reference's fragments of one comparison's triangles ((n, 3, 2) snapped vertices), shared by the steps
+    that each ask for a subset of them: once a subset holds half the triangles, every triangle is rasterized once
+    per tie rule and subsets are read from that (the same arrays triangle_fragments gives for the subset: it
+    rasterizes each triangle on its own, in order)."""
+
+    def __init__(self, vertices: np.ndarray, bits: int, width: int, height: int):
+        self.vertices, self.bits, self.width, self.height = vertices, bits, width, height
+        self._all: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+    def holds(self, vertices: np.ndarray, bits: int) -> bool:
+        return bits == self.bits and np.array_equal(vertices, self.vertices)
+
+    def fragments(self, subset: np.ndarray, tie_rule: str = TIE_RULES[0]
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """triangle_fragments(vertices[subset]) for sorted triangle indices `subset` (index into subset)."""
+        n = len(self.vertices)
+        subset = np.asarray(subset, np.int64)
+        if tie_rule not in self._all and 2 * len(subset) < n:
+            return triangle_fragments(self.vertices[subset], self.bits, self.width, self.height, tie_rule)
+        if tie_rule not in self._all:
+            self._all[tie_rule] = triangle_fragments(self.vertices, self.bits, self.width, self.height, tie_rule)
+        t, xy, w = self._all[tie_rule]
+        if len(subset) == n:
+            return t, xy, w
+        keep = np.zeros(n, bool)
+        keep[subset] = True
+        sel = np.flatnonzero(keep[t])
+        return (np.cumsum(keep) - 1)[t[sel]], xy[sel], w[sel]
+
+
 def clear_rgba8(scene: Scene) -> np.ndarray:
     return to_unorm8(np.asarray(scene.clear_color, dtype=np.float64))
 
@@ -51,40 +82,40 @@ def _drawn(values: np.ndarray, clear: np.ndarray, channels: int) -> np.ndarray:
     return np.any(values[:, :channels] != clear[:channels].astype(np.uint8), axis=1)
 
 
-def footprint(scene: Scene, lines: Primitives, tris: Primitives, subpixel_bits: int, tie_rule: str,
+def footprint(scene: Scene, lines: Primitives, tris: Primitives, raster: TriangleRaster, tie_rule: str,
               where: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(line pixels, triangle pixels): (N,) bool masks of the pixels where the reference has a fragment. With
     `where` ((N,) bool), only the triangles whose bounding box comes within FOOTPRINT_MARGIN_PX of one of its pixels
     are rasterized: exact at those pixels and their neighbours, which is all the classifiers look at."""
     W, H = scene.width, scene.height
-    vertices = tris.vertices
-    if where is not None and len(vertices):
+    subset = np.arange(len(tris.vertices))
+    if where is not None and len(subset):
         w = tris.window[:, :, :2]
-        vertices = vertices[Occupancy(where, W, H).touched(w.min(axis=1), w.max(axis=1), FOOTPRINT_MARGIN_PX)]
+        subset = np.flatnonzero(Occupancy(where, W, H).touched(w.min(axis=1), w.max(axis=1), FOOTPRINT_MARGIN_PX))
     masks = []
-    for xy in (line_fragments(scene, lines, subpixel_bits)[1] if len(lines.order) else np.zeros((0, 2), np.int64),
-               triangle_fragments(vertices, subpixel_bits, W, H, tie_rule)[1]):
+    for xy in (line_fragments(scene, lines, raster.bits)[1] if len(lines.order) else np.zeros((0, 2), np.int64),
+               raster.fragments(subset, tie_rule)[1]):
         m = np.zeros(W * H, bool)
         m[xy[:, 1] * W + xy[:, 0]] = True
         masks.append(m)
     return masks[0], masks[1]
 
 
-def reference_coverage(scene: Scene, expected: np.ndarray, lines: Primitives, tris: Primitives, subpixel_bits: int,
+def reference_coverage(scene: Scene, expected: np.ndarray, lines: Primitives, tris: Primitives, raster: TriangleRaster,
                        where: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(covered, triangle footprint): where the reference drawn at subpixel_bits has a fragment (exact at `where`,
-    the pixels that differ, and their neighbours; see footprint). Centres exactly on an edge depend on the tie rule
-    the expected image was rendered with (GL mandates none): it is the rule whose footprint holds every pixel the
-    expected image visibly draws (top-left unless another explains more). A pixel the expected image draws outside
-    every footprint is covered too (an expected image from elsewhere)."""
+    """(covered, triangle footprint): where the reference drawn at the raster's subpixel bits has a fragment (exact
+    at `where`, the pixels that differ, and their neighbours; see footprint). Centres exactly on an edge depend on
+    the tie rule the expected image was rendered with (GL mandates none): it is the rule whose footprint holds
+    every pixel the expected image visibly draws (top-left unless another explains more). A pixel the expected
+    image draws outside every footprint is covered too (an expected image from elsewhere)."""
     drawn = _drawn(np.ascontiguousarray(expected, dtype=np.uint8).reshape(-1, 4), clear_rgba8(scene), 4)
     asked = drawn if where is None else drawn & where
-    line_mask, tri_mask = footprint(scene, lines, tris, subpixel_bits, TIE_RULES[0], where)
+    line_mask, tri_mask = footprint(scene, lines, tris, raster, TIE_RULES[0], where)
     unexplained = int((asked & ~(line_mask | tri_mask)).sum())
     for rule in TIE_RULES[1:]:
         if not unexplained or not len(tris.order):
             break
-        other = footprint(scene, Primitives.empty(2, 0), tris, subpixel_bits, rule, where)[1]
+        other = footprint(scene, Primitives.empty(2, 0), tris, raster, rule, where)[1]
         left = int((asked & ~(line_mask | other)).sum())
         if left < unexplained:
             tri_mask, unexplained = other, left
