@@ -77,9 +77,20 @@ def clear_rgba8(scene: Scene) -> np.ndarray:
     return to_unorm8(np.asarray(scene.clear_color, dtype=np.float64))
 
 
+def packed_rgba8(values: np.ndarray) -> np.ndarray:
+    """(N,) uint32: each contiguous RGBA8 pixel as one word (R in the lowest byte on little-endian machines)."""
+    return np.ascontiguousarray(values, dtype=np.uint8).reshape(-1, 4).view(np.uint32).reshape(-1)
+
+
+def _channel_mask(channels: int) -> np.uint32:
+    """The bits of the first `channels` channels of a packed pixel."""
+    return np.array([[255] * channels + [0] * (4 - channels)], np.uint8).view(np.uint32)[0, 0]
+
+
 def _drawn(values: np.ndarray, clear: np.ndarray, channels: int) -> np.ndarray:
     """(N,) bool: the RGBA8 pixels (N, 4) differ from the clear colour in their first `channels` channels."""
-    return np.any(values[:, :channels] != clear[:channels].astype(np.uint8), axis=1)
+    word = packed_rgba8(clear.astype(np.uint8)[None, :])[0]
+    return ((packed_rgba8(values) ^ word) & _channel_mask(channels)) != 0
 
 
 def footprint(scene: Scene, lines: Primitives, tris: Primitives, raster: TriangleRaster, tie_rule: str,
@@ -135,7 +146,11 @@ def pixel_facts(scene: Scene, expected: np.ndarray, actual: np.ndarray, alpha_bi
         a8 = a8.copy()
         a8[:, 3] = e8[:, 3]
     covered_e = _drawn(e8, clear, channels)
-    diff = (np.maximum(e8, a8) - np.minimum(e8, a8)).max(axis=1).astype(np.int16)
+    # the difference where the pixels differ at all (one word compare per pixel), else 0
+    at = np.flatnonzero(packed_rgba8(e8) != packed_rgba8(a8))
+    diff = np.zeros(len(e8), np.int16)
+    e, a = e8[at], a8[at]
+    diff[at] = (np.maximum(e, a) - np.minimum(e, a)).max(axis=1)
     return PixelFacts(width=scene.width, height=scene.height, clear=clear, expected=e8.astype(np.int16),
                       actual=a8.astype(np.int16), diff=diff, covered_e=covered_e, covered_a=covered_a,
                       additive=scene.blend == "additive", alpha_compared=channels == 4)

@@ -20,6 +20,7 @@ import numpy as np
 
 from ..scene import Scene
 from .error_model import PixelBounds, pixel_bounds
+from .pixels import packed_rgba8
 from .verdict import Tolerance
 
 # FLIP filters span a few dozen pixels at the default viewing distance; a crop this much larger than the
@@ -104,13 +105,16 @@ def bound_text(bound: dict | None, tolerance: Tolerance) -> str:
 
 
 def statistics(expected: np.ndarray, actual: np.ndarray, diff: np.ndarray) -> dict[str, float]:
-    e = np.asarray(expected, dtype=np.uint8)
-    a = np.asarray(actual, dtype=np.uint8)
+    """All four channels of both images; diff: the (N,) compared difference (differing_pixels). The sums run over
+    the pixels whose values differ at all (the others add 0)."""
+    at = np.flatnonzero(packed_rgba8(expected) != packed_rgba8(actual))
+    e = np.asarray(expected, dtype=np.uint8).reshape(-1, 4)[at]
+    a = np.asarray(actual, dtype=np.uint8).reshape(-1, 4)[at]
     err = np.maximum(e, a) - np.minimum(e, a)  # |e - a| without leaving 8 bits
-    n = err.size
+    n = np.asarray(expected).size
     mse = float(np.square(err, dtype=np.uint16).sum(dtype=np.int64)) / n if n else 0.0
     stats = {"mean_error": float(err.sum(dtype=np.int64)) / n if n else 0.0,
-             "max_error": float(err.max()) if n else 0.0,
+             "max_error": float(err.max()) if err.size else 0.0,
              "mse": mse,
              "differing_pixels": float(np.count_nonzero(diff))}
     if mse > 0:
