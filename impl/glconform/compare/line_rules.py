@@ -377,32 +377,34 @@ def rule3_columns(ctx: LineContext) -> list[Finding]:
     """Rule 3: no two fragments in one column (row); wide lines: at most `width` per column. A fragment another
     segment fits counts with the hits this one keeps in every reading (additive blending counts them)."""
     findings = []
-    # the segments with a crowded column, all at once: (segment, major) keys summing the hits kept
+    # (segment, major) keys of every segment's fragments at once, summing the hits kept: the crowded columns
     xy_a = np.stack([ctx.a_pid % ctx.W, ctx.a_pid // ctx.W], axis=1)
     keys, where = np.unique(ctx.a_seg * _KEY + ctx.major(ctx.a_seg, xy_a)[0] + _OFF, return_inverse=True)
-    per_key = np.bincount(where.reshape(-1), weights=ctx.a_kept, minlength=len(keys))
-    crowded_segments = unique(keys[per_key > ctx.width] // _KEY)
-    for i in ctx.touched[np.isin(ctx.touched, crowded_segments)].tolist():
+    per_key = np.bincount(where.reshape(-1), weights=ctx.a_kept, minlength=len(keys)).astype(np.int64)
+    crowded_keys = keys[per_key > ctx.width]  # sorted: by segment, then column
+    if not len(crowded_keys):
+        return findings
+    crowded_row = per_key[where.reshape(-1)] > ctx.width
+    e_crowded = lookup(crowded_keys, ctx.seg_e * _KEY + ctx.major(ctx.seg_e, ctx.xy_e)[0] + _OFF)[0]
+    key_bounds = np.searchsorted(crowded_keys // _KEY, np.arange(ctx.n_seg + 1))
+    e_bounds = ctx.groups.e_bounds
+    for i in ctx.touched[np.diff(key_bounds)[ctx.touched] > 0].tolist():
         mj = 0 if ctx.x_major[i] else 1
-        pid, xy, _ = ctx.frags_of(i)
+        ks = slice(key_bounds[i], key_bounds[i + 1])
+        crowded = crowded_keys[ks] - i * _KEY - _OFF
+        worst = int(per_key[per_key > ctx.width][ks].max())
         sl = slice(ctx.a_bounds[i], ctx.a_bounds[i + 1])
-        movable, kept = ctx.a_movable[sl], ctx.a_kept[sl]
-        m, n = xy[:, mj], xy[:, 1 - mj]
-        cols, _, _, per_col = _groups(m, n, kept)
-        crowded = cols[per_col > ctx.width]
-        if not len(crowded):
-            continue
+        pid, xy = ctx.a_pid[sl], xy_a[sl]
+        sel = crowded_row[sl]
         ctx.failed.add(i)
-        exy, _, _ = ctx.expected_of(i)
-        sel = np.isin(m, crowded)
+        exy = ctx.xy_e[e_bounds[i]:e_bounds[i + 1]]
         axis = "column" if mj == 0 else "row"
         findings.append(Finding(
             VIOLATION, "rule 3",
             f"rule 3: {ctx.name(i)}: {axis} {', '.join(str(int(c)) for c in crowded[:10])} "
-            f"hold{'s' if len(crowded) == 1 else ''} {int(per_col[per_col > ctx.width].max())} fragments "
-            f"(at most {ctx.width})",
-            frag_xy(xy[sel]), ctx.prim(i), frag_xy(exy[np.isin(exy[:, mj], crowded)])))
-        ctx.mark(pid[sel & (~movable | (kept > 0))])
+            f"hold{'s' if len(crowded) == 1 else ''} {worst} fragments (at most {ctx.width})",
+            frag_xy(xy[sel]), ctx.prim(i), frag_xy(exy[e_crowded[e_bounds[i]:e_bounds[i + 1]]])))
+        ctx.mark(pid[sel & (~ctx.a_movable[sl] | (ctx.a_kept[sl] > 0))])
     return findings
 
 
