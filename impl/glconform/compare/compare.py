@@ -237,7 +237,7 @@ def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: T
         p0, p1, _ = triangle_edges(tris)
         candidates &= ~near_mask(p0, p1, INTERIOR_MARGIN_PX, W, H)
     limits = shading.bounds(scene, facts.expected, tolerance, reference_bits, subpixel_bits, allowance,
-                            np.flatnonzero(candidates), raster)  # the bound only where it is asked
+                            np.flatnonzero(candidates), raster, (lines, tris, layout))  # only where asked
     outside = shading.excess(facts.actual, limits).max(axis=1)
     over_rows = shading.gate(facts.actual, limits)
     over_ids = limits.ids[over_rows]

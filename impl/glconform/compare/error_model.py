@@ -417,18 +417,20 @@ def position_uncertainty(backend_bits: int | None, reference_bits: int) -> float
 
 def pixel_bounds(scene: Scene, reference_bits: int, backend_bits: int | None,
                  allowance: np.ndarray | None = None, ids: np.ndarray | None = None,
-                 raster: TriangleRaster | None = None) -> PixelBounds:
+                 raster: TriangleRaster | None = None, primitives: tuple | None = None) -> PixelBounds:
     """The acceptable RGBA8 interval of every pixel of the scene (see the module docstring), or with `ids` (sorted
     flat pixel ids) of those pixels only: rows of lo, hi and covered follow ids. A pixel's bound depends on its own
     fragments and its 4-neighbours' only, so only the fragments there are evaluated.
 
     backend_bits: the subpixel precision the backend snaps to (None: it does not snap); allowance: (N,) extra LSB
     per side granted to line pixels (the line-gradient allowance of compare.lines); raster: the comparison's
-    triangle fragments, when they are these triangles'."""
+    triangle fragments, when they are these triangles'; primitives: window_primitives(scene, reference_bits),
+    when the caller has them."""
     W, H = scene.width, scene.height
     ids = np.arange(W * H) if ids is None else np.asarray(ids, np.int64)
     model = _model_scene(scene)
-    lines, tris, layout = window_primitives(model, reference_bits)
+    lines, tris, layout = primitives if primitives is not None and model is scene else \
+        window_primitives(model, reference_bits)
     union = len(tris.order) > 0 and scene.blend == "none"
     need = _grown(ids, W, H) if union else ids
     wanted = np.zeros(W * H, bool)

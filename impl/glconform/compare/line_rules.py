@@ -382,6 +382,7 @@ def rule3_columns(ctx: LineContext) -> list[Finding]:
     keys, where = np.unique(ctx.a_seg * _KEY + ctx.major(ctx.a_seg, xy_a)[0] + _OFF, return_inverse=True)
     per_key = np.bincount(where.reshape(-1), weights=ctx.a_kept, minlength=len(keys)).astype(np.int64)
     crowded_keys = keys[per_key > ctx.width]  # sorted: by segment, then column
+    crowded_counts = per_key[per_key > ctx.width]
     if not len(crowded_keys):
         return findings
     crowded_row = per_key[where.reshape(-1)] > ctx.width
@@ -392,7 +393,7 @@ def rule3_columns(ctx: LineContext) -> list[Finding]:
         mj = 0 if ctx.x_major[i] else 1
         ks = slice(key_bounds[i], key_bounds[i + 1])
         crowded = crowded_keys[ks] - i * _KEY - _OFF
-        worst = int(per_key[per_key > ctx.width][ks].max())
+        worst = int(crowded_counts[ks].max())
         sl = slice(ctx.a_bounds[i], ctx.a_bounds[i + 1])
         pid, xy = ctx.a_pid[sl], xy_a[sl]
         sel = crowded_row[sl]
