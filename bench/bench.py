@@ -187,21 +187,25 @@ def scaling(gl, bits: int, quick: bool) -> None:
 
 
 def comparator(llvm, bits: int, fixed: list, repeat: int) -> None:
-    section(f"comparator (1024^2, best of {repeat}): not yet worked on (target >= 50 Mpixel/s at 3% differing, "
-            ">= 500 identical)")
-    row("case", "Mpixel/s", "target")
+    section(f"comparator (1024^2 x 2000 primitives, best of {repeat}; target >= 50 Mpixel/s at 3% differing, "
+            ">= 500 identical; the cost follows the differing pixels and the primitives near them)")
+    row("case", "Mpixel/s", "target", "ms")
     for kind in ("triangles", "lines"):
         scene = random_scene(kind, 1024, 2000)
         expected = render(scene, bits)
         tol = default_tolerance(scene)
         t, _ = timed(lambda: compare(scene, expected, expected.copy(), tol, bits), repeat)
-        row(f"{kind}, identical", f"{1024 * 1024 / t / 1e6:.1f}", ">= 500")
-        actual = expected.copy()
-        actual[::7, ::5, 0] ^= 3  # scattered small differences: every pixel path of the comparator runs
-        t, _ = timed(lambda: compare(scene, expected, actual, tol, bits, flip=False), repeat)
-        row(f"{kind}, 3% differ, no FLIP", f"{1024 * 1024 / t / 1e6:.1f}", ">= 50")
-        t, _ = timed(lambda: compare(scene, expected, actual, tol, bits), 1)
-        row(f"{kind}, 3% differ, FLIP (one run)", f"{1024 * 1024 / t / 1e6:.1f}", ">= 50")
+        row(f"{kind}, identical", f"{1024 * 1024 / t / 1e6:.1f}", ">= 500", f"{t * 1e3:.1f}")
+        for label, step in (("3%", 7), ("0.3%", 70)):
+            actual = expected.copy()
+            actual[::step, ::5, 0] ^= 3  # scattered small differences: every pixel path of the comparator runs
+            # as runs compare (FLIP and causes), then without FLIP (OpenImageIO over the differing pixels' box),
+            # then the classifiers alone (causes re-render the reference under each plausible GL mistake)
+            for what, kwargs in (("as runs", {}), ("no FLIP", {"flip": False}),
+                                 ("no FLIP, no causes", {"flip": False, "causes": False})):
+                t, _ = timed(lambda: compare(scene, expected, actual, tol, bits, **kwargs), repeat)
+                row(f"{kind}, {label} differ, {what}", f"{1024 * 1024 / t / 1e6:.1f}",
+                    ">= 50" if label == "3%" else "", f"{t * 1e3:.1f}")
     print("(bench/bench_compare.py: more comparator cases, e.g. edge walking and Phong vs Blinn)")
     if llvm:
         # the comparator as runs use it: every suite scene, reference vs llvmpipe's own image
@@ -211,7 +215,7 @@ def comparator(llvm, bits: int, fixed: list, repeat: int) -> None:
         pixels = sum(s.width * s.height for s in fixed)
         differing = sum(not np.array_equal(e, a) for _, e, a in pairs)
         t, _ = timed(lambda: [compare(s, e, a, default_tolerance(s), bits) for s, e, a in pairs])
-        row(f"suite vs llvmpipe ({differing}/{len(pairs)} differ)", f"{pixels / t / 1e6:.1f}",
+        row(f"suite vs llvmpipe ({differing}/{len(pairs)} differ)", f"{pixels / t / 1e6:.1f}", "",
             f"{t / len(pairs) * 1e3:.2f} ms/scene")
 
 
