@@ -34,7 +34,7 @@ from ..scene import Scene
 from . import line_rules
 from .line_rules import ALLOWED, VIOLATION  # noqa: F401 (the line categories, re-exported)
 from .line_rules import ExpectedGroups, LineContext, fits_segment
-from .keys import unique
+from .keys import lookup, unique
 from .pixels import PixelFacts, hit_counts
 from .proximity import segment_neighbourhood
 from .verdict import Finding
@@ -101,12 +101,13 @@ def _candidates(ctx: LineContext, relevant: np.ndarray) -> _Candidates:
     exp_keys, where = np.unique(ctx.pid_e[e] * n_seg + ctx.seg_e[e], return_index=True)
     exp_inner = ctx.groups.inner_e[e][where]
     key = cp * n_seg + cs
-    pos = np.clip(np.searchsorted(exp_keys, key), 0, max(len(exp_keys) - 1, 0))
-    expecting = (exp_keys[pos] == key) if len(exp_keys) else np.zeros(len(key), bool)
+    by_key = np.argsort(key, kind="stable")  # sorted queries: the binary searches run in cache
+    expecting, pos = lookup(exp_keys, key[by_key])
+    expecting[by_key], pos[by_key] = expecting.copy(), pos.copy()
     inner = expecting & exp_inner[pos] if len(exp_keys) else expecting
     # the segments that expect a pixel first (those that cannot spare it before those for which it is a first or
-    # last fragment, which rule 2 lets them omit), then by distance
-    order = np.lexsort((cd, ~inner, ~expecting, cp))
+    # last fragment, which rule 2 lets them omit), then by distance: (cp, ~expecting, ~inner) as one integer
+    order = np.lexsort((cd, cp * 4 + (~expecting) * 2 + ~inner))
     cs, cp, cd, expecting, inner = cs[order], cp[order], cd[order], expecting[order], inner[order]
     first = np.r_[True, cp[1:] != cp[:-1]] if len(cp) else np.zeros(0, bool)
     group_start = np.maximum.accumulate(np.where(first, np.arange(len(cp)), 0)) if len(cp) else np.zeros(0, np.int64)

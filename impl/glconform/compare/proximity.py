@@ -66,13 +66,17 @@ def segment_neighbourhood(p0: np.ndarray, p1: np.ndarray, radius: float, width: 
         base = bounds[first - 1] if first else 0
         last = max(int(np.searchsorted(bounds, base + BATCH, side="right")), first + 1)
         segs = live[first:last]
-        counts = cells[segs]
-        s = np.repeat(segs, counts)
-        k = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
-        col = c_lo[s] + k // nrow[s]
-        uc = np.clip(col + 0.5, lo_u[s], hi_u[s])
-        vc = v0[s] + (uc - u0[s]) * slope[s]
-        row = np.floor(vc).astype(np.int64) - reach[s] + k % nrow[s]
+        # per (segment, column): where the segment is in that column; then per cell: a row of that column
+        nc = ncol[segs]
+        sc = np.repeat(segs, nc)
+        col = c_lo[sc] + np.arange(len(sc)) - np.repeat(np.cumsum(nc) - nc, nc)
+        uc = np.clip(col + 0.5, lo_u[sc], hi_u[sc])
+        vc = v0[sc] + (uc - u0[sc]) * slope[sc]
+        first_row = np.floor(vc).astype(np.int64) - reach[sc]
+        nr = nrow[sc]
+        c = np.repeat(np.arange(len(sc)), nr)
+        row = first_row[c] + np.arange(len(c)) - np.repeat(np.cumsum(nr) - nr, nr)
+        s, col = sc[c], col[c]
         xm = x_major[s]
         x = np.where(xm, col, row)
         y = np.where(xm, row, col)
