@@ -145,11 +145,15 @@ def _blend_alternatives(scene: Scene) -> Iterator[Alternative]:
                           "(glBlendFunc(GL_ONE, GL_ONE))", replace(scene, blend="none"))
 
 
+def _unit_w(scene: Scene) -> bool:
+    """Whether every vertex has object w = 1."""
+    return all(np.all(np.asarray(d.positions, dtype=np.float64).reshape(-1, 4)[:, 3] == 1.0) for d in scene.draws)
+
+
 def _w_varies(scene: Scene) -> bool:
     """Whether clip w can differ between vertices (else window-linear interpolation is perspective-correct)."""
     last = (np.asarray(scene.projection) @ np.asarray(scene.modelview))[3]
-    return not np.array_equal(last, [0.0, 0.0, 0.0, 1.0]) or any(p[3] != 1.0 for d in scene.draws
-                                                                   for p in d.positions)
+    return not np.array_equal(last, [0.0, 0.0, 0.0, 1.0]) or not _unit_w(scene)
 
 
 def _interpolation_alternatives(scene: Scene) -> Iterator[Alternative]:
@@ -165,7 +169,7 @@ def _interpolation_alternatives(scene: Scene) -> Iterator[Alternative]:
 
 
 def _w_alternatives(scene: Scene) -> Iterator[Alternative]:
-    if all(p[3] == 1.0 for d in scene.draws for p in d.positions):
+    if _unit_w(scene):
         return
     draws = tuple(replace(d, positions=tuple((x, y, z, 1.0) for x, y, z, _ in d.positions)) for d in scene.draws)
     yield Alternative("w ignored", "w = 1", "object w ignored: drawn as if every vertex had w = 1",

@@ -24,7 +24,7 @@ from .causes import explain_causes
 from .coverage import classify_triangles, triangle_edges
 from .lines import classify_lines
 from .pixels import PixelFacts, TriangleRaster, pixel_facts, reference_coverage
-from .proximity import near_mask
+from .proximity import near_any
 from .tolerance import default_tolerance, tie_band
 from .verdict import (CATEGORIES, CATEGORY_INDEX, CAUSE_CATEGORIES, FAIL, PASS, PASS_ALLOWED, Finding, PixelReport,
                       Tolerance, Verdict)
@@ -235,7 +235,8 @@ def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: T
     candidates = facts.differs & ~handled & facts.covered_e & facts.covered_a
     if tolerance.interior_only and has_tris:
         p0, p1, _ = triangle_edges(tris)
-        candidates &= ~near_mask(p0, p1, INTERIOR_MARGIN_PX, W, H)
+        asked = np.flatnonzero(candidates)
+        candidates[asked[near_any(asked, p0, p1, INTERIOR_MARGIN_PX, W, H)]] = False
     limits = shading.bounds(scene, facts.expected, tolerance, reference_bits, subpixel_bits, allowance,
                             np.flatnonzero(candidates), raster, (lines, tris, layout))  # only where asked
     outside = shading.excess(facts.actual, limits).max(axis=1)

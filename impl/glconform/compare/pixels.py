@@ -19,7 +19,8 @@ from ..reference.geometry import Primitives
 from ..reference.renderer import line_fragments
 from ..reference.triangles import TIE_RULES, triangle_fragments
 from ..scene import Scene
-from .proximity import Occupancy
+from .keys import unique
+from .proximity import box_pairs
 
 FOOTPRINT_MARGIN_PX = 2.0  # the classifiers look at differing pixels and their 3x3 neighbourhood
 
@@ -101,8 +102,12 @@ def footprint(scene: Scene, lines: Primitives, tris: Primitives, raster: Triangl
     W, H = scene.width, scene.height
     subset = np.arange(len(tris.vertices))
     if where is not None and len(subset):
+        # the pixels x in [floor(lo - r - 1/2), ceil(hi + r - 1/2)] of each triangle's box grown by r: box_pairs
+        # takes the centres inside [lo', hi'], which are those pixels for lo' = floor(...) + 1/2, hi' = ceil(...) + 1/2
         w = tris.window[:, :, :2]
-        subset = np.flatnonzero(Occupancy(where, W, H).touched(w.min(axis=1), w.max(axis=1), FOOTPRINT_MARGIN_PX))
+        lo = np.floor(w.min(axis=1) - FOOTPRINT_MARGIN_PX - 0.5) + 0.5
+        hi = np.ceil(w.max(axis=1) + FOOTPRINT_MARGIN_PX - 0.5) + 0.5
+        subset = unique(box_pairs(np.flatnonzero(where), lo, hi, W, H)[1])
     masks = []
     for xy in (line_fragments(scene, lines, raster.bits)[1] if len(lines.order) else np.zeros((0, 2), np.int64),
                raster.fragments(subset, tie_rule)[1]):

@@ -1,8 +1,11 @@
 """Which pixel centres lie near which window-space segments (line segments, triangle edges).
 
-Pixel (x, y) has its centre at (x + 1/2, y + 1/2) in window coordinates (GL 4.6 section 14.5.1). Candidates are
-enumerated per segment along its major axis (a few rows per column), so the cost grows with the segments' length,
-never with (pixels x segments).
+Pixel (x, y) has its centre at (x + 1/2, y + 1/2) in window coordinates (GL 4.6 section 14.5.1). Two ways:
+- every pixel near the segments (segment_neighbourhood, near_mask): candidates enumerated per segment along its
+  major axis (a few rows per column), so the cost grows with the segments' length, never with (pixels x segments);
+- given pixels only (box_pairs, near_points, near_any: the comparator asks at the pixels that differ): the
+  primitives' boxes binned into tiles, each pixel testing its tile's, so the cost grows with the pixels asked and
+  the primitives near them, never with the image.
 """
 
 from __future__ import annotations
@@ -91,35 +94,8 @@ def segment_neighbourhood(p0: np.ndarray, p1: np.ndarray, radius: float, width: 
     return tuple(np.concatenate([o[i] for o in out]) for i in range(4))  # type: ignore[return-value]
 
 
-class Occupancy:
-    """The pixels of interest (e.g. those that differ), with a summed-area table so that whether a segment's
-    grown bounding box holds any of them is O(1) per segment: segments far from all of them need no walk."""
-
-    def __init__(self, mask: np.ndarray, width: int, height: int):
-        self.width, self.height = width, height
-        self.table = np.zeros((height + 1, width + 1), np.int32)
-        self.table[1:, 1:] = mask.reshape(height, width).cumsum(axis=0, dtype=np.int32).cumsum(axis=1,
-                                                                                                 dtype=np.int32)
-
-    def touched(self, p0: np.ndarray, p1: np.ndarray, radius: float) -> np.ndarray:
-        """(n,) bool: segments p0[i] -> p1[i] whose bounding box grown by radius holds a pixel of interest."""
-        lo = np.floor(np.minimum(p0, p1) - radius - 0.5).astype(np.int64)
-        hi = np.ceil(np.maximum(p0, p1) + radius - 0.5).astype(np.int64)
-        x0, y0 = np.clip(lo[:, 0], 0, self.width), np.clip(lo[:, 1], 0, self.height)
-        x1, y1 = np.clip(hi[:, 0] + 1, 0, self.width), np.clip(hi[:, 1] + 1, 0, self.height)
-        t = self.table
-        return (t[y1, x1] - t[y0, x1] - t[y1, x0] + t[y0, x0]) > 0
-
-
-def near_mask(p0: np.ndarray, p1: np.ndarray, radius: float, width: int, height: int,
-              only: Occupancy | None = None) -> np.ndarray:
-    """(height * width,) bool: pixel centres within radius of any of the segments (with `only`, guaranteed for its
-    pixels of interest alone: segments far from all of them are skipped)."""
-    p0 = np.asarray(p0, dtype=np.float64).reshape(-1, 2)
-    p1 = np.asarray(p1, dtype=np.float64).reshape(-1, 2)
-    if only is not None:
-        keep = only.touched(p0, p1, radius)
-        p0, p1 = p0[keep], p1[keep]
+def near_mask(p0: np.ndarray, p1: np.ndarray, radius: float, width: int, height: int) -> np.ndarray:
+    """(height * width,) bool: pixel centres within radius of any of the segments."""
     _, x, y, _ = segment_neighbourhood(p0, p1, radius, width, height)
     mask = np.zeros(width * height, bool)
     mask[y * width + x] = True
