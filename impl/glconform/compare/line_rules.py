@@ -83,6 +83,7 @@ class LineContext:
     touched: np.ndarray = None    # type: ignore[assignment]  segments with differing pixels
     violation: np.ndarray = None  # type: ignore[assignment]
     unmatched: tuple | None = None  # (per a-row, per diamond-exit row) bool, see _unmatched
+    joints: tuple | None = None     # (i, j) segments meeting head to tail, running the same way (see joints)
     notes: list[str] = field(default_factory=list)
     failed: set = field(default_factory=set)  # segments that break rule 1, 2 or 3
 
@@ -448,9 +449,11 @@ def allowed_deviations(ctx: LineContext) -> list[tuple[Finding, np.ndarray]]:
     return out
 
 
-def _joint_pairs(ctx: LineContext) -> tuple[np.ndarray, np.ndarray]:
-    """(i, j) for every endpoint shared head to tail (end of i == start of j) by segments that run the same way,
-    where either segment has differing pixels."""
+def joints(ctx: LineContext) -> tuple[np.ndarray, np.ndarray]:
+    """(i, j) for every endpoint shared head to tail (end of i == start of j) by segments that run the same way
+    (computed once per context)."""
+    if ctx.joints is not None:
+        return ctx.joints
     n = ctx.n_seg
     v0, v1 = ctx.lines.vertices[:, 0], ctx.lines.vertices[:, 1]
     pts, inv = np.unique(np.concatenate([v1, v0]), axis=0, return_inverse=True)
@@ -466,9 +469,17 @@ def _joint_pairs(ctx: LineContext) -> tuple[np.ndarray, np.ndarray]:
     xm = ctx.x_major
     same_x = xm[ii] & xm[jj] & (sign[ii, 0] == sign[jj, 0]) & (sign[ii, 0] != 0)
     same_y = ~xm[ii] & ~xm[jj] & (sign[ii, 1] == sign[jj, 1]) & (sign[ii, 1] != 0)
-    is_touched = np.zeros(n, bool)
+    sel = (ii != jj) & (same_x | same_y)
+    ctx.joints = (ii[sel], jj[sel])
+    return ctx.joints
+
+
+def _joint_pairs(ctx: LineContext) -> tuple[np.ndarray, np.ndarray]:
+    """The joints (see joints) where either segment has differing pixels."""
+    ii, jj = joints(ctx)
+    is_touched = np.zeros(ctx.n_seg, bool)
     is_touched[ctx.touched] = True
-    sel = (ii != jj) & (same_x | same_y) & (is_touched[ii] | is_touched[jj])
+    sel = is_touched[ii] | is_touched[jj]
     return ii[sel], jj[sel]
 
 

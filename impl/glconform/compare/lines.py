@@ -36,7 +36,7 @@ from .line_rules import ALLOWED, VIOLATION  # noqa: F401 (the line categories, r
 from .line_rules import ExpectedGroups, LineContext, fits_segment
 from .keys import lookup, unique
 from .pixels import PixelFacts, hit_counts
-from .proximity import segment_neighbourhood
+from .proximity import near_points, segment_neighbourhood
 from .verdict import Finding
 
 CAPTURE_PX = 3.0      # a fragment further than this from every segment is not a line fragment: "coverage"
@@ -114,6 +114,36 @@ def _candidates(ctx: LineContext, relevant: np.ndarray) -> _Candidates:
     rank = np.arange(len(cp)) - group_start
     fits = fits_segment(ctx, cs, np.stack([cp % W, cp // W], axis=1)) if len(cp) else np.zeros(0, bool)
     return _Candidates(cs, cp, cd, expecting, inner, first, rank, fits)
+
+
+def _asked(ctx: LineContext, relevant: np.ndarray) -> np.ndarray:
+    """(N,) bool: the relevant pixels whose candidates the rules can read. A segment the rules check (touched) is
+    within capture reach of a differing pixel or expects one; the rules read its pixels, those of the segments it
+    meets at a joint (rule 4), and at each such pixel every segment within reach (who takes the pixel). So the
+    pixels within reach of those segments, and the differing ones, are enough; where those segments are most of
+    them, every relevant pixel is asked (one walk instead of two). With additive blending a pixel's spare hits
+    depend on the columns of the segments holding it, and those on theirs (_spare_hits): every pixel is asked."""
+    if ctx.additive:
+        return relevant
+    W, H = ctx.W, ctx.H
+    capture = CAPTURE_PX + (ctx.width - 1) / 2
+    v0, v1 = ctx.lines.vertices[:, 0] / ctx.s, ctx.lines.vertices[:, 1] / ctx.s
+    differing = relevant & ctx.facts.differs
+    _, near, _ = near_points(np.flatnonzero(differing), v0, v1, capture, W, H)
+    checked = np.zeros(ctx.n_seg, bool)
+    checked[near] = True
+    checked[ctx.seg_e[ctx.use_e & differing[ctx.pid_e]]] = True
+    ii, jj = line_rules.joints(ctx)
+    partner = np.zeros(ctx.n_seg, bool)
+    partner[jj[checked[ii]]] = True
+    partner[ii[checked[jj]]] = True
+    segments = np.flatnonzero(checked | partner)
+    if 2 * len(segments) >= ctx.n_seg:
+        return relevant
+    _, x, y, _ = segment_neighbourhood(v0[segments], v1[segments], capture, W, H, relevant)
+    asked = differing.copy()
+    asked[y * W + x] = True
+    return asked
 
 
 def _hit_counts(ctx: LineContext, cand: _Candidates, colours: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
@@ -249,7 +279,7 @@ def classify_lines(scene: Scene, facts: PixelFacts, lines: Primitives, layout: A
         return LineResult(empty, empty, empty, np.zeros(N, bool))
     ctx = _context(scene, facts, lines, bits, region)
     relevant = region & (facts.covered_e | facts.covered_a)
-    cand = _candidates(ctx, relevant)
+    cand = _candidates(ctx, _asked(ctx, relevant))
     colour_stage = layout.stage == "colour"
     colours = _segment_colours(scene, lines, layout, cand.seg, cand.pid, ctx.W, ctx.s) \
         if colour_stage and len(cand.pid) else None
