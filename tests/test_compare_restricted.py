@@ -152,3 +152,22 @@ def test_an_alpha_only_difference_is_identical_for_a_backend_without_alpha():
     assert result.verdict.stats["differing_pixels"] == 0.0
     assert result.verdict.stats["max_error"] == 10.0
     assert window_primitives(scene, 8)[1].vertices.shape == (2, 3, 2)
+
+
+def test_a_missing_fragment_among_many_segments_is_judged_on_its_own_segment():
+    # eleven x-major segments 4 px apart (rows 2, 6, ..., 42) and a y-major one crossing them all at x = 32: the
+    # comparator reads only the segments near the differing pixel; the one missing an inner fragment breaks rule 1
+    ends = [(p(2.2, 4 * k + 2.4), p(44.2, 4 * k + 2.4)) for k in range(11)] + [(p(32.4, 1.2), p(32.4, 46.2))]
+    scene = Scene(id="lines/many", width=S, height=S, projection=pixel_ortho(S, S),
+                  draws=(Draw(mode="lines", positions=tuple(v for e in ends for v in e), colors=(RED,) * 24),))
+    expected = render(scene)
+    for x, k in ((TILE, 3), (TILE - 1, 3), (TILE, 10), (TILE - 1, 0)):
+        row = 4 * k + 2
+        assert expected[row, x, 0] == 255
+        actual = expected.copy()
+        actual[row, x] = CLEAR
+        result = compare(scene, expected, actual, flip=False)
+        assert result.verdict.counts == {"diamond-exit: violation": 1}, (x, k)
+        assert result.category_map[row, x] == 2 and int(np.count_nonzero(result.category_map)) == 1
+        rule1 = [f for f in result.verdict.findings if f.rule == "rule 1"]
+        assert [f.primitives for f in rule1] == [((0, k),)] and rule1[0].reference_pixels == ((x, row),)
