@@ -53,6 +53,8 @@ def test_tile_binned_queries_find_what_every_pixel_against_every_segment_finds()
         assert sorted(zip(row.tolist(), seg.tolist())) == sorted(map(tuple, want.tolist())), radius
         assert np.allclose(d, dist[row, seg])
         assert np.array_equal(near_any(pids, p0, p1, radius, S, S), (dist <= radius).any(axis=1))
+        few = pids[::97]  # few enough pairs to be tested without binning
+        assert np.array_equal(near_any(few, p0, p1, radius, S, S), (dist[few] <= radius).any(axis=1))
     # a segment on the border x = TILE is 0.5 from the centres of columns TILE - 1 and TILE, inclusive
     border = np.array([[t, 0.0]]), np.array([[t, S]])
     at = np.array([5 * S + TILE - 1, 5 * S + TILE, 5 * S + TILE + 1])

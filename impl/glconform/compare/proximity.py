@@ -103,13 +103,15 @@ def near_mask(p0: np.ndarray, p1: np.ndarray, radius: float, width: int, height:
 
 
 TILE = 16  # pixels per side of the tiles boxes are binned into for point queries
+SMALL_PAIRS = 1 << 14  # below this many (pixel, box) pairs every pair is tested
 
 
 def box_pairs(pids: np.ndarray, lo: np.ndarray, hi: np.ndarray, width: int, height: int
               ) -> tuple[np.ndarray, np.ndarray]:
     """(query row, box) for every box [lo[i], hi[i]] ((n, 2) window coordinates, inclusive) holding the centre of
-    pixel pids[row]: the boxes are binned into TILE x TILE tiles once, and each pixel tests only its tile's, so the
-    cost grows with the queried pixels and the boxes near them, never with the image."""
+    pixel pids[row], in no particular order: the boxes are binned into TILE x TILE tiles once, and each pixel tests
+    only its tile's, so the cost grows with the queried pixels and the boxes near them, never with the image (a
+    handful of pixels and boxes test every pair)."""
     pids = np.asarray(pids, np.int64)
     empty = np.zeros(0, np.int64)
     if len(pids) == 0 or len(lo) == 0:
@@ -120,6 +122,19 @@ def box_pairs(pids: np.ndarray, lo: np.ndarray, hi: np.ndarray, width: int, heig
     y0 = np.maximum(np.ceil(lo[:, 1] - 0.5), 0).astype(np.int64)
     y1 = np.minimum(np.floor(hi[:, 1] - 0.5), height - 1).astype(np.int64)
     live = np.flatnonzero((x0 <= x1) & (y0 <= y1))
+    px, py = pids % width, pids // width
+    if len(pids) * len(live) <= SMALL_PAIRS:  # few enough to test every pair: no binning
+        row = np.repeat(np.arange(len(pids)), len(live))
+        cand = np.tile(live, len(pids))
+    else:
+        row, cand = _binned(px, py, x0, x1, y0, y1, live, width, height)
+    x, y = px[row], py[row]
+    inside = (x >= x0[cand]) & (x <= x1[cand]) & (y >= y0[cand]) & (y <= y1[cand])
+    return row[inside], cand[inside]
+
+
+def _binned(px, py, x0, x1, y0, y1, live, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
+    """(query row, box) candidates: the boxes of each queried pixel's tile."""
     tiles_x = (width + TILE - 1) // TILE
     tx0, tx1, ty0, ty1 = x0[live] // TILE, x1[live] // TILE, y0[live] // TILE, y1[live] // TILE
     nx, ny = tx1 - tx0 + 1, ty1 - ty0 + 1
@@ -132,14 +147,10 @@ def box_pairs(pids: np.ndarray, lo: np.ndarray, hi: np.ndarray, width: int, heig
     n_tiles = tiles_x * ((height + TILE - 1) // TILE)
     per_tile = np.bincount(tile, minlength=n_tiles)
     start = np.cumsum(per_tile) - per_tile
-    px, py = pids % width, pids // width
     qt = (py // TILE) * tiles_x + px // TILE
     count = per_tile[qt]
-    row = np.repeat(np.arange(len(pids)), count)
-    cand = box[np.repeat(start[qt], count) + np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)]
-    x, y = px[row], py[row]
-    inside = (x >= x0[cand]) & (x <= x1[cand]) & (y >= y0[cand]) & (y <= y1[cand])
-    return row[inside], cand[inside]
+    row = np.repeat(np.arange(len(px)), count)
+    return row, box[np.repeat(start[qt], count) + np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)]
 
 
 def near_points(pids: np.ndarray, p0: np.ndarray, p1: np.ndarray, radius: float, width: int, height: int
