@@ -188,7 +188,7 @@ def scaling(gl, bits: int, quick: bool) -> None:
 
 def comparator(llvm, bits: int, fixed: list, repeat: int) -> None:
     section(f"comparator (1024^2 x 2000 primitives, best of {repeat}; target >= 50 Mpixel/s at 3% differing, "
-            ">= 500 identical; the cost follows the differing pixels and the primitives near them)")
+            ">= 500 identical; the classifiers' cost follows the differing pixels and the primitives near them)")
     row("case", "Mpixel/s", "target", "ms")
     for kind in ("triangles", "lines"):
         scene = random_scene(kind, 1024, 2000)
@@ -196,16 +196,21 @@ def comparator(llvm, bits: int, fixed: list, repeat: int) -> None:
         tol = default_tolerance(scene)
         t, _ = timed(lambda: compare(scene, expected, expected.copy(), tol, bits), repeat)
         row(f"{kind}, identical", f"{1024 * 1024 / t / 1e6:.1f}", ">= 500", f"{t * 1e3:.1f}")
-        for label, step in (("3%", 7), ("0.3%", 70)):
+        # scattered small differences (every pixel path of the comparator runs), fewer, and one local defect
+        for label, where in (("3%", np.s_[::7, ::5, 0]), ("0.3%", np.s_[::70, ::5, 0]),
+                             ("32^2 px", np.s_[500:532, 500:532, 0])):
             actual = expected.copy()
-            actual[::step, ::5, 0] ^= 3  # scattered small differences: every pixel path of the comparator runs
+            actual[where] ^= 3
             # as runs compare (FLIP and causes), then without FLIP (OpenImageIO over the differing pixels' box),
             # then the classifiers alone (causes re-render the reference under each plausible GL mistake)
             for what, kwargs in (("as runs", {}), ("no FLIP", {"flip": False}),
-                                 ("no FLIP, no causes", {"flip": False, "causes": False})):
+                                 ("classifiers", {"flip": False, "causes": False})):
                 t, _ = timed(lambda: compare(scene, expected, actual, tol, bits, **kwargs), repeat)
-                row(f"{kind}, {label} differ, {what}", f"{1024 * 1024 / t / 1e6:.1f}",
+                row(f"{kind}, {label}, {what}", f"{1024 * 1024 / t / 1e6:.1f}",
                     ">= 50" if label == "3%" else "", f"{t * 1e3:.1f}")
+        if kind == "lines":
+            print("  (runs compare as runs; FLIP and the causes' re-rendering are whole-image work: classifiers is "
+                  "the rest)")
     print("(bench/bench_compare.py: more comparator cases, e.g. edge walking and Phong vs Blinn)")
     if llvm:
         # the comparator as runs use it: every suite scene, reference vs llvmpipe's own image
