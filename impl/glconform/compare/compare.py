@@ -23,8 +23,8 @@ from . import shading
 from .causes import explain_causes
 from .coverage import classify_triangles, triangle_edges
 from .lines import classify_lines
-from .pixels import PixelFacts, pixel_facts, reference_coverage
-from .proximity import near_mask
+from .pixels import PixelFacts, TriangleRaster, pixel_facts, reference_coverage
+from .proximity import near_any
 from .tolerance import default_tolerance, tie_band
 from .verdict import (CATEGORIES, CATEGORY_INDEX, CAUSE_CATEGORIES, FAIL, PASS, PASS_ALLOWED, Finding, PixelReport,
                       Tolerance, Verdict)
@@ -161,7 +161,8 @@ def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: T
 
     lines, tris, layout = window_primitives(scene, reference_bits)
     has_lines, has_tris = len(lines.order) > 0, len(tris.order) > 0
-    covered, tri_foot = reference_coverage(scene, expected, lines, tris, reference_bits, facts.differs)
+    raster = TriangleRaster(tris.vertices, reference_bits, W, H)  # the triangles' fragments, rasterized once
+    covered, tri_foot = reference_coverage(scene, expected, lines, tris, raster, facts.differs)
     facts = dataclasses.replace(facts, covered_e=covered)  # covered: the reference's fragments, never values
     findings: list[Finding] = []
     notes: list[str] = []
@@ -216,7 +217,7 @@ def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: T
             allowance = lr.allowance
     if has_tris:
         tr = classify_triangles(scene, facts, tris, layout, band, tri_region, tolerance.shading_lsb,
-                                reference_bits)
+                                reference_bits, raster)
         cats[tr.gap] = CATEGORY_INDEX["gap"]
         cats[tr.double] = CATEGORY_INDEX["double hit"]
         cats[tr.ownership] = CATEGORY_INDEX["edge ownership"]
@@ -234,25 +235,28 @@ def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: T
     candidates = facts.differs & ~handled & facts.covered_e & facts.covered_a
     if tolerance.interior_only and has_tris:
         p0, p1, _ = triangle_edges(tris)
-        candidates &= ~near_mask(p0, p1, INTERIOR_MARGIN_PX, W, H)
-    limits = shading.bounds(scene, facts.expected, tolerance, reference_bits, subpixel_bits, allowance)
-    over = shading.gate(candidates, facts.actual, limits.lo, limits.hi)
-    cats[over] = CATEGORY_INDEX["shading"]
-    judged = facts.diff[candidates]
+        asked = np.flatnonzero(candidates)
+        candidates[asked[near_any(asked, p0, p1, INTERIOR_MARGIN_PX, W, H)]] = False
+    limits = shading.bounds(scene, facts.expected, tolerance, reference_bits, subpixel_bits, allowance,
+                            np.flatnonzero(candidates), raster, (lines, tris, layout))  # only where asked
+    outside = shading.excess(facts.actual, limits).max(axis=1)
+    over_rows = shading.gate(facts.actual, limits)
+    over_ids = limits.ids[over_rows]
+    cats[over_ids] = CATEGORY_INDEX["shading"]
+    judged = facts.diff[limits.ids]
     if judged.size:
         stats["shading_max_error"] = float(judged.max())
-    stats["shading_over_gate"] = float(over.sum())
-    outside = shading.excess(facts.actual, limits).max(axis=1)
-    pool = np.flatnonzero(over) if over.any() else np.flatnonzero(candidates)
-    at = int(pool[np.argmax(outside[pool] if over.any() else facts.diff[pool])]) if len(pool) else None
+    stats["shading_over_gate"] = float(len(over_ids))
+    pool = np.flatnonzero(over_rows) if len(over_ids) else np.arange(len(limits.ids))
+    at = int(limits.ids[pool[np.argmax(outside[pool] if len(over_ids) else judged[pool])]]) if len(pool) else None
     bound = shading.bound_at(limits, facts.actual, at, W) if at is not None else None
     stats.update(shading.bound_stats(bound))
-    if over.any():
-        p = np.flatnonzero(over)
+    if len(over_ids):
+        p = over_ids
         findings.append(Finding("shading", "shading",
                                 f"shading: {len(p)} covered pixel(s) outside their bound "
-                                f"(count gate {tolerance.shading_count}), up to {int(outside[p].max())} LSB outside; "
-                                f"at ({bound['x']}, {bound['y']}) {shading.bound_text(bound, tolerance)}",
+                                f"(count gate {tolerance.shading_count}), up to {int(outside[over_rows].max())} LSB "
+                                f"outside; at ({bound['x']}, {bound['y']}) {shading.bound_text(bound, tolerance)}",
                                 tuple((int(q % W), int(q // W)) for q in p[:1000])))
     if flip:
         value = shading.flip_mean(expected, actual, diff2d)

@@ -28,6 +28,7 @@ import numpy as np
 
 from ..reference.geometry import Primitives
 from ..scene import Scene
+from .keys import lookup, member, unique
 from .pixels import PixelFacts
 from .verdict import Finding
 
@@ -41,12 +42,12 @@ _KEY = np.int64(1 << 31)
 
 
 def pixel_xy(pids: np.ndarray, width: int) -> tuple[tuple[int, int], ...]:
-    pids = np.unique(pids)[:MAX_FINDING_PIXELS]
-    return tuple((int(p % width), int(p // width)) for p in pids)
+    pids = unique(np.asarray(pids, dtype=np.int64))[:MAX_FINDING_PIXELS]
+    return tuple(zip((pids % width).tolist(), (pids // width).tolist()))
 
 
 def frag_xy(frags: np.ndarray) -> tuple[tuple[int, int], ...]:
-    return tuple((int(x), int(y)) for x, y in frags[:MAX_FINDING_PIXELS])
+    return tuple(map(tuple, np.asarray(frags[:MAX_FINDING_PIXELS], dtype=np.int64).reshape(-1, 2).tolist()))
 
 
 @dataclass
@@ -81,6 +82,8 @@ class LineContext:
     may_pid: np.ndarray = None    # type: ignore[assignment]  segment's fragment (rule 1's "has a fragment")
     touched: np.ndarray = None    # type: ignore[assignment]  segments with differing pixels
     violation: np.ndarray = None  # type: ignore[assignment]
+    unmatched: tuple | None = None  # (per a-row, per diamond-exit row) bool, see _unmatched
+    joints: tuple | None = None     # (i, j) segments meeting head to tail, running the same way (see joints)
     notes: list[str] = field(default_factory=list)
     failed: set = field(default_factory=set)  # segments that break rule 1, 2 or 3
 
@@ -135,14 +138,6 @@ def _reduce(keys: np.ndarray, values: np.ndarray, op) -> tuple[np.ndarray, np.nd
     return keys[starts], op.reduceat(values, starts)
 
 
-def _lookup(keys: np.ndarray, query: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(found, position) of each query in sorted keys."""
-    if len(keys) == 0:
-        return np.zeros(len(query), bool), np.zeros(len(query), np.int64)
-    pos = np.clip(np.searchsorted(keys, query), 0, len(keys) - 1)
-    return keys[pos] == query, pos
-
-
 @dataclass
 class ExpectedGroups:
     """The diamond-exit fragments per (segment, major coordinate): the column (row) groups rule 1 corresponds."""
@@ -183,10 +178,10 @@ class ExpectedGroups:
         np.maximum.at(e_hi, seg, major)
         used = used.astype(bool)
         used_keys = keys[used]
-        inner = used & np.isin(keys - 1, used_keys) & np.isin(keys + 1, used_keys)
+        inner = used & lookup(used_keys, keys - 1)[0] & lookup(used_keys, keys + 1)[0]
         inner_e = ctx.use_e & inner[np.searchsorted(keys, raw)] if len(keys) else ctx.use_e
         near = (xy[:, 0] >= -1) & (xy[:, 0] <= W) & (xy[:, 1] >= -1) & (xy[:, 1] <= H)
-        pix_keys = np.unique(_pixel_key(ctx, seg[near], xy[near]))
+        pix_keys = unique(_pixel_key(ctx, seg[near], xy[near]))
         ends = np.floor(ctx.lines.vertices / ctx.s).astype(np.int64)
         size = np.where(ctx.x_major[g_seg], H, W)
         whole = (all_used > 0) & (lo >= 1) & (hi <= size - 2)
@@ -195,7 +190,7 @@ class ExpectedGroups:
 
     def group(self, seg: np.ndarray, major: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(exists, lo, hi) of the group of each (segment, major coordinate)."""
-        found, pos = _lookup(self.keys, seg * _KEY + major + _OFF)
+        found, pos = lookup(self.keys, seg * _KEY + major + _OFF)
         if len(self.keys) == 0:
             return found, pos, pos
         return found, self.lo[pos], self.hi[pos]
@@ -209,11 +204,16 @@ def fits_segment(ctx: LineContext, seg: np.ndarray, xy: np.ndarray) -> np.ndarra
     """Whether a pixel could be a fragment of the segment under rule 1: within one unit in x and y of one of its
     diamond-exit fragments, or, for a segment without any, of a pixel holding an endpoint."""
     g = ctx.groups
-    ok = np.zeros(len(seg), bool)
+    # a neighbour's key is the pixel's plus a constant: sorted once, every lookup searches sorted queries
+    base = _pixel_key(ctx, seg, xy)
+    order = np.argsort(base, kind="stable")
+    base = base[order]
+    found = np.zeros(len(seg), bool)
     for dx in (-1, 0, 1):
         for dy in (-1, 0, 1):
-            p = xy + np.array([dx, dy])
-            ok |= _lookup(g.pix_keys, _pixel_key(ctx, seg, p))[0]
+            found |= lookup(g.pix_keys, base + dy * (ctx.W + 2) + dx)[0]
+    ok = np.empty(len(seg), bool)
+    ok[order] = found
     near_end = np.all(np.abs(xy[:, None, :] - g.ends[seg]) <= 1, axis=2).any(axis=1)
     return ok | (~g.has_e[seg] & near_end)
 
@@ -249,7 +249,7 @@ def _correspond(ctx: LineContext, seg, xy, m, n) -> _Correspondence:
         ok_in = found & (n >= lo - 1) & (n <= hi + 1)
         past = ~found & ((m - d == g.e_hi[seg] + 1) | (m - d == g.e_lo[seg] - 1) | ~g.has_e[seg])
         bad_a = ~(ok_in | (past & ends_ok))
-        has, pos = _lookup(fill, g.keys + d)
+        has, pos = lookup(fill, g.keys + d)
         bad_g = inner_g & ~(has & (fill_count[pos] >= need)) if len(fill) else inner_g
         score = np.bincount(seg[bad_a], minlength=ctx.n_seg) + np.bincount(g.g_seg[bad_g], minlength=ctx.n_seg)
         results.append((score, bad_a, bad_g))
@@ -270,32 +270,34 @@ def rule1_correspondence(ctx: LineContext) -> list[Finding]:
     g = ctx.groups
     e_major, _ = ctx.major(ctx.seg_e, ctx.xy_e)
     bad_keys = g.keys[corr.bad_g]
-    e_missing = ctx.use_e & _lookup(bad_keys, ctx.seg_e * _KEY + e_major + _OFF)[0]
+    e_missing = ctx.use_e & lookup(bad_keys, ctx.seg_e * _KEY + e_major + _OFF)[0]
     findings = []
-    for i in ctx.touched.tolist():
-        sel = (seg == i) & corr.bad_a
-        miss = e_missing & (ctx.seg_e == i)
-        if not sel.any() and not miss.any():
-            continue
+    # seg and seg_e are sorted by segment: each segment's rows are one slice
+    a_bounds = np.searchsorted(seg, np.arange(ctx.n_seg + 1))
+    e_bounds = ctx.groups.e_bounds
+    blamed = np.union1d(seg[corr.bad_a], ctx.seg_e[e_missing])
+    for i in ctx.touched[np.isin(ctx.touched, blamed)].tolist():
+        sel = a_bounds[i] + np.flatnonzero(corr.bad_a[a_bounds[i]:a_bounds[i + 1]])
+        miss = e_bounds[i] + np.flatnonzero(e_missing[e_bounds[i]:e_bounds[i + 1]])
         ctx.failed.add(i)
         d = int(corr.offset[i])
         exy, e_use, e_pid = ctx.expected_of(i)
         em, _ = ctx.major(np.full(len(exy), i), exy)
-        if sel.any():
+        if len(sel):
             near = np.abs(em[:, None] - (m[sel] - d)[None, :]).min(axis=1) <= 1
             shift = f" (offset {d:+d} along the major axis)" if d else ""
             findings.append(Finding(
                 VIOLATION, "rule 1",
-                f"rule 1: {ctx.name(i)}: {int(sel.sum())} fragment(s) more than one unit from the corresponding "
+                f"rule 1: {ctx.name(i)}: {len(sel)} fragment(s) more than one unit from the corresponding "
                 f"diamond-exit fragment{shift}, e.g. {tuple(int(v) for v in xy[sel][0])}",
                 frag_xy(xy[sel]), ctx.prim(i), frag_xy(exy[near])))
             ctx.mark(pid[sel])
             ctx.mark(e_pid[e_use & near])
-        if miss.any():
+        if len(miss):
             mxy = ctx.xy_e[miss]
             findings.append(Finding(
                 VIOLATION, "rule 1",
-                f"rule 1: {ctx.name(i)}: {int(miss.sum())} diamond-exit fragment(s) inside the segment have no "
+                f"rule 1: {ctx.name(i)}: {len(miss)} diamond-exit fragment(s) inside the segment have no "
                 f"corresponding fragment, e.g. {tuple(int(v) for v in mxy[0])} (rule 2's one-fragment allowance is "
                 f"for the first and last fragments: 14.5.1 allows other algorithms for the initial and final "
                 f"conditions)", frag_xy(mxy), ctx.prim(i), frag_xy(mxy)))
@@ -303,18 +305,42 @@ def rule1_correspondence(ctx: LineContext) -> list[Finding]:
     return findings
 
 
+def _unmatched(ctx: LineContext) -> tuple[np.ndarray, np.ndarray]:
+    """(per a-row, per diamond-exit row) bool: the backend's fragment is not one of its segment's counted
+    diamond-exit fragments, and the counted diamond-exit fragment is not one of the segment's produced ones
+    (computed once for every segment)."""
+    if ctx.unmatched is None:
+        a_key = ctx.a_seg * ctx.N + ctx.a_pid
+        e_key = ctx.seg_e * ctx.N + ctx.pid_e
+        ctx.unmatched = (~member(a_key, e_key[ctx.use_e]), ctx.use_e & ~member(e_key, a_key))
+    return ctx.unmatched
+
+
 def _extra_missing(ctx: LineContext, i: int):
-    pid, _, _ = ctx.frags_of(i)
-    _, e_use, e_pid = ctx.expected_of(i)
-    counted = e_pid[e_use]
-    return pid[~np.isin(pid, counted)], counted[~np.isin(counted, pid)]
+    """The segment's produced fragments that diamond-exit does not have, and its counted diamond-exit fragments
+    that it did not produce (pixel ids, in row order)."""
+    extra, missing = _unmatched(ctx)
+    a_sl = slice(ctx.a_bounds[i], ctx.a_bounds[i + 1])
+    e_sl = slice(ctx.groups.e_bounds[i], ctx.groups.e_bounds[i + 1])
+    return ctx.a_pid[a_sl][extra[a_sl]], ctx.pid_e[e_sl][missing[e_sl]]
+
+
+def _per_segment(values: np.ndarray, bounds: np.ndarray, segments: np.ndarray) -> np.ndarray:
+    """Sums of values over each segment's slice bounds[i]:bounds[i + 1], for the given segments."""
+    total = np.r_[0, np.cumsum(values, dtype=np.int64)]
+    return total[bounds[segments + 1]] - total[bounds[segments]]
 
 
 def rule2_count(ctx: LineContext) -> list[Finding]:
     """Rule 2: the count differs by at most one (wide lines: by one column group); movable fragments may be
     another segment's and optional ones this segment's."""
     findings = []
-    for i in ctx.touched.tolist():
+    t = ctx.touched
+    total = _per_segment(ctx.a_hits, ctx.a_bounds, t)
+    want = _per_segment(ctx.use_e, ctx.groups.e_bounds, t)
+    low, high = total - _per_segment(ctx.a_movable, ctx.a_bounds, t), total + ctx.optional[t]
+    off = (want < low - ctx.slack) | (want > high + ctx.slack)  # the segments the loop below reports
+    for i in t[off].tolist():
         sl = slice(ctx.a_bounds[i], ctx.a_bounds[i + 1])
         total = int(ctx.a_hits[sl].sum())
         low, high = total - int(ctx.a_movable[sl].sum()), total + int(ctx.optional[i])
@@ -352,27 +378,35 @@ def rule3_columns(ctx: LineContext) -> list[Finding]:
     """Rule 3: no two fragments in one column (row); wide lines: at most `width` per column. A fragment another
     segment fits counts with the hits this one keeps in every reading (additive blending counts them)."""
     findings = []
-    for i in ctx.touched.tolist():
+    # (segment, major) keys of every segment's fragments at once, summing the hits kept: the crowded columns
+    xy_a = np.stack([ctx.a_pid % ctx.W, ctx.a_pid // ctx.W], axis=1)
+    keys, where = np.unique(ctx.a_seg * _KEY + ctx.major(ctx.a_seg, xy_a)[0] + _OFF, return_inverse=True)
+    per_key = np.bincount(where.reshape(-1), weights=ctx.a_kept, minlength=len(keys)).astype(np.int64)
+    crowded_keys = keys[per_key > ctx.width]  # sorted: by segment, then column
+    crowded_counts = per_key[per_key > ctx.width]
+    if not len(crowded_keys):
+        return findings
+    crowded_row = per_key[where.reshape(-1)] > ctx.width
+    e_crowded = lookup(crowded_keys, ctx.seg_e * _KEY + ctx.major(ctx.seg_e, ctx.xy_e)[0] + _OFF)[0]
+    key_bounds = np.searchsorted(crowded_keys // _KEY, np.arange(ctx.n_seg + 1))
+    e_bounds = ctx.groups.e_bounds
+    for i in ctx.touched[np.diff(key_bounds)[ctx.touched] > 0].tolist():
         mj = 0 if ctx.x_major[i] else 1
-        pid, xy, _ = ctx.frags_of(i)
+        ks = slice(key_bounds[i], key_bounds[i + 1])
+        crowded = crowded_keys[ks] - i * _KEY - _OFF
+        worst = int(crowded_counts[ks].max())
         sl = slice(ctx.a_bounds[i], ctx.a_bounds[i + 1])
-        movable, kept = ctx.a_movable[sl], ctx.a_kept[sl]
-        m, n = xy[:, mj], xy[:, 1 - mj]
-        cols, _, _, per_col = _groups(m, n, kept)
-        crowded = cols[per_col > ctx.width]
-        if not len(crowded):
-            continue
+        pid, xy = ctx.a_pid[sl], xy_a[sl]
+        sel = crowded_row[sl]
         ctx.failed.add(i)
-        exy, _, _ = ctx.expected_of(i)
-        sel = np.isin(m, crowded)
+        exy = ctx.xy_e[e_bounds[i]:e_bounds[i + 1]]
         axis = "column" if mj == 0 else "row"
         findings.append(Finding(
             VIOLATION, "rule 3",
             f"rule 3: {ctx.name(i)}: {axis} {', '.join(str(int(c)) for c in crowded[:10])} "
-            f"hold{'s' if len(crowded) == 1 else ''} {int(per_col[per_col > ctx.width].max())} fragments "
-            f"(at most {ctx.width})",
-            frag_xy(xy[sel]), ctx.prim(i), frag_xy(exy[np.isin(exy[:, mj], crowded)])))
-        ctx.mark(pid[sel & (~movable | (kept > 0))])
+            f"hold{'s' if len(crowded) == 1 else ''} {worst} fragments (at most {ctx.width})",
+            frag_xy(xy[sel]), ctx.prim(i), frag_xy(exy[e_crowded[e_bounds[i]:e_bounds[i + 1]]])))
+        ctx.mark(pid[sel & (~ctx.a_movable[sl] | (ctx.a_kept[sl] > 0))])
     return findings
 
 
@@ -381,7 +415,9 @@ def allowed_deviations(ctx: LineContext) -> list[tuple[Finding, np.ndarray]]:
     the count difference (rule 2). Returned with their pixel ids: kept only where no violation claims them."""
     out = []
     W = ctx.W
-    for i in ctx.touched.tolist():
+    extra, missing = _unmatched(ctx)
+    deviating = np.union1d(ctx.a_seg[extra], ctx.seg_e[missing])  # the others have nothing to name
+    for i in ctx.touched[np.isin(ctx.touched, deviating)].tolist():
         if i in ctx.failed:
             continue
         mj = 0 if ctx.x_major[i] else 1
@@ -413,9 +449,11 @@ def allowed_deviations(ctx: LineContext) -> list[tuple[Finding, np.ndarray]]:
     return out
 
 
-def _joint_pairs(ctx: LineContext) -> tuple[np.ndarray, np.ndarray]:
-    """(i, j) for every endpoint shared head to tail (end of i == start of j) by segments that run the same way,
-    where either segment has differing pixels."""
+def joints(ctx: LineContext) -> tuple[np.ndarray, np.ndarray]:
+    """(i, j) for every endpoint shared head to tail (end of i == start of j) by segments that run the same way
+    (computed once per context)."""
+    if ctx.joints is not None:
+        return ctx.joints
     n = ctx.n_seg
     v0, v1 = ctx.lines.vertices[:, 0], ctx.lines.vertices[:, 1]
     pts, inv = np.unique(np.concatenate([v1, v0]), axis=0, return_inverse=True)
@@ -431,9 +469,17 @@ def _joint_pairs(ctx: LineContext) -> tuple[np.ndarray, np.ndarray]:
     xm = ctx.x_major
     same_x = xm[ii] & xm[jj] & (sign[ii, 0] == sign[jj, 0]) & (sign[ii, 0] != 0)
     same_y = ~xm[ii] & ~xm[jj] & (sign[ii, 1] == sign[jj, 1]) & (sign[ii, 1] != 0)
-    is_touched = np.zeros(n, bool)
+    sel = (ii != jj) & (same_x | same_y)
+    ctx.joints = (ii[sel], jj[sel])
+    return ctx.joints
+
+
+def _joint_pairs(ctx: LineContext) -> tuple[np.ndarray, np.ndarray]:
+    """The joints (see joints) where either segment has differing pixels."""
+    ii, jj = joints(ctx)
+    is_touched = np.zeros(ctx.n_seg, bool)
     is_touched[ctx.touched] = True
-    sel = (ii != jj) & (same_x | same_y) & (is_touched[ii] | is_touched[jj])
+    sel = is_touched[ii] | is_touched[jj]
     return ii[sel], jj[sel]
 
 

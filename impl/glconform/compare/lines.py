@@ -34,8 +34,9 @@ from ..scene import Scene
 from . import line_rules
 from .line_rules import ALLOWED, VIOLATION  # noqa: F401 (the line categories, re-exported)
 from .line_rules import ExpectedGroups, LineContext, fits_segment
+from .keys import lookup, unique
 from .pixels import PixelFacts, hit_counts
-from .proximity import segment_neighbourhood
+from .proximity import near_points, segment_neighbourhood
 from .verdict import Finding
 
 CAPTURE_PX = 3.0      # a fragment further than this from every segment is not a line fragment: "coverage"
@@ -94,26 +95,55 @@ def _candidates(ctx: LineContext, relevant: np.ndarray) -> _Candidates:
     W, n_seg = ctx.W, ctx.n_seg
     capture = CAPTURE_PX + (ctx.width - 1) / 2
     v0, v1 = ctx.lines.vertices[:, 0] / ctx.s, ctx.lines.vertices[:, 1] / ctx.s
-    cs, cx, cy, cd = segment_neighbourhood(v0, v1, capture, W, ctx.H)
+    cs, cx, cy, cd = segment_neighbourhood(v0, v1, capture, W, ctx.H, relevant)
     cp = cy * W + cx
-    keep = relevant[cp]
-    cs, cp, cd = cs[keep], cp[keep], cd[keep]
     e = ctx.use_e
     exp_keys, where = np.unique(ctx.pid_e[e] * n_seg + ctx.seg_e[e], return_index=True)
     exp_inner = ctx.groups.inner_e[e][where]
     key = cp * n_seg + cs
-    pos = np.clip(np.searchsorted(exp_keys, key), 0, max(len(exp_keys) - 1, 0))
-    expecting = (exp_keys[pos] == key) if len(exp_keys) else np.zeros(len(key), bool)
+    by_key = np.argsort(key, kind="stable")  # sorted queries: the binary searches run in cache
+    expecting, pos = lookup(exp_keys, key[by_key])
+    expecting[by_key], pos[by_key] = expecting.copy(), pos.copy()
     inner = expecting & exp_inner[pos] if len(exp_keys) else expecting
     # the segments that expect a pixel first (those that cannot spare it before those for which it is a first or
-    # last fragment, which rule 2 lets them omit), then by distance
-    order = np.lexsort((cd, ~inner, ~expecting, cp))
+    # last fragment, which rule 2 lets them omit), then by distance: (cp, ~expecting, ~inner) as one integer
+    order = np.lexsort((cd, cp * 4 + (~expecting) * 2 + ~inner))
     cs, cp, cd, expecting, inner = cs[order], cp[order], cd[order], expecting[order], inner[order]
     first = np.r_[True, cp[1:] != cp[:-1]] if len(cp) else np.zeros(0, bool)
     group_start = np.maximum.accumulate(np.where(first, np.arange(len(cp)), 0)) if len(cp) else np.zeros(0, np.int64)
     rank = np.arange(len(cp)) - group_start
     fits = fits_segment(ctx, cs, np.stack([cp % W, cp // W], axis=1)) if len(cp) else np.zeros(0, bool)
     return _Candidates(cs, cp, cd, expecting, inner, first, rank, fits)
+
+
+def _asked(ctx: LineContext, relevant: np.ndarray) -> np.ndarray:
+    """(N,) bool: the relevant pixels whose candidates the rules can read. A segment the rules check (touched) is
+    within capture reach of a differing pixel or expects one; the rules read its pixels, those of the segments it
+    meets at a joint (rule 4), and at each such pixel every segment within reach (who takes the pixel). So the
+    pixels within reach of those segments, and the differing ones, are enough; where those segments are most of
+    them, every relevant pixel is asked (one walk instead of two). With additive blending a pixel's spare hits
+    depend on the columns of the segments holding it, and those on theirs (_spare_hits): every pixel is asked."""
+    if ctx.additive:
+        return relevant
+    W, H = ctx.W, ctx.H
+    capture = CAPTURE_PX + (ctx.width - 1) / 2
+    v0, v1 = ctx.lines.vertices[:, 0] / ctx.s, ctx.lines.vertices[:, 1] / ctx.s
+    differing = relevant & ctx.facts.differs
+    _, near, _ = near_points(np.flatnonzero(differing), v0, v1, capture, W, H)
+    checked = np.zeros(ctx.n_seg, bool)
+    checked[near] = True
+    checked[ctx.seg_e[ctx.use_e & differing[ctx.pid_e]]] = True
+    ii, jj = line_rules.joints(ctx)
+    partner = np.zeros(ctx.n_seg, bool)
+    partner[jj[checked[ii]]] = True
+    partner[ii[checked[jj]]] = True
+    segments = np.flatnonzero(checked | partner)
+    if 2 * len(segments) >= ctx.n_seg:
+        return relevant
+    _, x, y, _ = segment_neighbourhood(v0[segments], v1[segments], capture, W, H, relevant)
+    asked = differing.copy()
+    asked[y * W + x] = True
+    return asked
 
 
 def _hit_counts(ctx: LineContext, cand: _Candidates, colours: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
@@ -249,7 +279,7 @@ def classify_lines(scene: Scene, facts: PixelFacts, lines: Primitives, layout: A
         return LineResult(empty, empty, empty, np.zeros(N, bool))
     ctx = _context(scene, facts, lines, bits, region)
     relevant = region & (facts.covered_e | facts.covered_a)
-    cand = _candidates(ctx, relevant)
+    cand = _candidates(ctx, _asked(ctx, relevant))
     colour_stage = layout.stage == "colour"
     colours = _segment_colours(scene, lines, layout, cand.seg, cand.pid, ctx.W, ctx.s) \
         if colour_stage and len(cand.pid) else None
@@ -265,7 +295,7 @@ def classify_lines(scene: Scene, facts: PixelFacts, lines: Primitives, layout: A
     # the segments a differing pixel was given to, and those that expect one (with additive blending a pixel read
     # short of hits may still hold a fragment: the segment that lost it is touched too)
     expects_diff = ctx.use_e & ctx.line_diff[ctx.pid_e]
-    ctx.touched = np.unique(np.concatenate([ctx.a_seg[ctx.line_diff[ctx.a_pid]], ctx.seg_e[expects_diff]]))
+    ctx.touched = unique(np.concatenate([ctx.a_seg[ctx.line_diff[ctx.a_pid]], ctx.seg_e[expects_diff]]))
 
     # shading allowance: t stepped along the major axis instead of projected (see compare.tolerance)
     allowance = np.zeros(N)

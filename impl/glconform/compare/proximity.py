@@ -1,8 +1,11 @@
 """Which pixel centres lie near which window-space segments (line segments, triangle edges).
 
-Pixel (x, y) has its centre at (x + 1/2, y + 1/2) in window coordinates (GL 4.6 section 14.5.1). Candidates are
-enumerated per segment along its major axis (a few rows per column), so the cost grows with the segments' length,
-never with (pixels x segments).
+Pixel (x, y) has its centre at (x + 1/2, y + 1/2) in window coordinates (GL 4.6 section 14.5.1). Two ways:
+- every pixel near the segments (segment_neighbourhood, near_mask): candidates enumerated per segment along its
+  major axis (a few rows per column), so the cost grows with the segments' length, never with (pixels x segments);
+- given pixels only (box_pairs, near_points, near_any: the comparator asks at the pixels that differ): the
+  primitives' boxes binned into tiles, each pixel testing its tile's, so the cost grows with the pixels asked and
+  the primitives near them, never with the image.
 """
 
 from __future__ import annotations
@@ -23,11 +26,13 @@ def point_segment_distance(px: np.ndarray, py: np.ndarray, p0: np.ndarray, p1: n
     return np.hypot(rx - t * d[:, 0], ry - t * d[:, 1])
 
 
-def segment_neighbourhood(p0: np.ndarray, p1: np.ndarray, radius: float, width: int, height: int
-                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def segment_neighbourhood(p0: np.ndarray, p1: np.ndarray, radius: float, width: int, height: int,
+                          where: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Pixels of the viewport whose centre lies within `radius` (inclusive) of segment p0[i] -> p1[i].
 
-    p0, p1: (n, 2) float window coordinates. Returns (segment index, x, y, distance), one row per (segment, pixel)."""
+    p0, p1: (n, 2) float window coordinates; where: (width * height,) bool, only those pixels (the rows at the
+    others dropped before any distance is computed). Returns (segment index, x, y, distance), one row per
+    (segment, pixel)."""
     p0 = np.asarray(p0, dtype=np.float64).reshape(-1, 2)
     p1 = np.asarray(p1, dtype=np.float64).reshape(-1, 2)
     n = len(p0)
@@ -64,17 +69,23 @@ def segment_neighbourhood(p0: np.ndarray, p1: np.ndarray, radius: float, width: 
         base = bounds[first - 1] if first else 0
         last = max(int(np.searchsorted(bounds, base + BATCH, side="right")), first + 1)
         segs = live[first:last]
-        counts = cells[segs]
-        s = np.repeat(segs, counts)
-        k = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
-        col = c_lo[s] + k // nrow[s]
-        uc = np.clip(col + 0.5, lo_u[s], hi_u[s])
-        vc = v0[s] + (uc - u0[s]) * slope[s]
-        row = np.floor(vc).astype(np.int64) - reach[s] + k % nrow[s]
+        # per (segment, column): where the segment is in that column; then per cell: a row of that column
+        nc = ncol[segs]
+        sc = np.repeat(segs, nc)
+        col = c_lo[sc] + np.arange(len(sc)) - np.repeat(np.cumsum(nc) - nc, nc)
+        uc = np.clip(col + 0.5, lo_u[sc], hi_u[sc])
+        vc = v0[sc] + (uc - u0[sc]) * slope[sc]
+        first_row = np.floor(vc).astype(np.int64) - reach[sc]
+        nr = nrow[sc]
+        c = np.repeat(np.arange(len(sc)), nr)
+        row = first_row[c] + np.arange(len(c)) - np.repeat(np.cumsum(nr) - nr, nr)
+        s, col = sc[c], col[c]
         xm = x_major[s]
         x = np.where(xm, col, row)
         y = np.where(xm, row, col)
         inside = (x >= 0) & (x < width) & (y >= 0) & (y < height)
+        if where is not None:
+            inside[inside] = where[y[inside] * width + x[inside]]
         s, x, y = s[inside], x[inside], y[inside]
         dist = point_segment_distance(x + 0.5, y + 0.5, p0[s], p1[s])
         near = dist <= radius
@@ -83,36 +94,82 @@ def segment_neighbourhood(p0: np.ndarray, p1: np.ndarray, radius: float, width: 
     return tuple(np.concatenate([o[i] for o in out]) for i in range(4))  # type: ignore[return-value]
 
 
-class Occupancy:
-    """The pixels of interest (e.g. those that differ), with a summed-area table so that whether a segment's
-    grown bounding box holds any of them is O(1) per segment: segments far from all of them need no walk."""
-
-    def __init__(self, mask: np.ndarray, width: int, height: int):
-        self.width, self.height = width, height
-        self.table = np.zeros((height + 1, width + 1), np.int32)
-        self.table[1:, 1:] = mask.reshape(height, width).cumsum(axis=0, dtype=np.int32).cumsum(axis=1,
-                                                                                                 dtype=np.int32)
-
-    def touched(self, p0: np.ndarray, p1: np.ndarray, radius: float) -> np.ndarray:
-        """(n,) bool: segments p0[i] -> p1[i] whose bounding box grown by radius holds a pixel of interest."""
-        lo = np.floor(np.minimum(p0, p1) - radius - 0.5).astype(np.int64)
-        hi = np.ceil(np.maximum(p0, p1) + radius - 0.5).astype(np.int64)
-        x0, y0 = np.clip(lo[:, 0], 0, self.width), np.clip(lo[:, 1], 0, self.height)
-        x1, y1 = np.clip(hi[:, 0] + 1, 0, self.width), np.clip(hi[:, 1] + 1, 0, self.height)
-        t = self.table
-        return (t[y1, x1] - t[y0, x1] - t[y1, x0] + t[y0, x0]) > 0
-
-
-def near_mask(p0: np.ndarray, p1: np.ndarray, radius: float, width: int, height: int,
-              only: Occupancy | None = None) -> np.ndarray:
-    """(height * width,) bool: pixel centres within radius of any of the segments (with `only`, guaranteed for its
-    pixels of interest alone: segments far from all of them are skipped)."""
-    p0 = np.asarray(p0, dtype=np.float64).reshape(-1, 2)
-    p1 = np.asarray(p1, dtype=np.float64).reshape(-1, 2)
-    if only is not None:
-        keep = only.touched(p0, p1, radius)
-        p0, p1 = p0[keep], p1[keep]
+def near_mask(p0: np.ndarray, p1: np.ndarray, radius: float, width: int, height: int) -> np.ndarray:
+    """(height * width,) bool: pixel centres within radius of any of the segments."""
     _, x, y, _ = segment_neighbourhood(p0, p1, radius, width, height)
     mask = np.zeros(width * height, bool)
     mask[y * width + x] = True
     return mask
+
+
+TILE = 16  # pixels per side of the tiles boxes are binned into for point queries
+SMALL_PAIRS = 1 << 14  # below this many (pixel, box) pairs every pair is tested
+
+
+def box_pairs(pids: np.ndarray, lo: np.ndarray, hi: np.ndarray, width: int, height: int
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """(query row, box) for every box [lo[i], hi[i]] ((n, 2) window coordinates, inclusive) holding the centre of
+    pixel pids[row], in no particular order: the boxes are binned into TILE x TILE tiles once, and each pixel tests
+    only its tile's, so the cost grows with the queried pixels and the boxes near them, never with the image (a
+    handful of pixels and boxes test every pair)."""
+    pids = np.asarray(pids, np.int64)
+    empty = np.zeros(0, np.int64)
+    if len(pids) == 0 or len(lo) == 0:
+        return empty, empty.copy()
+    # pixel x holds a centre in [lo, hi] when ceil(lo - 1/2) <= x <= floor(hi - 1/2)
+    x0 = np.maximum(np.ceil(lo[:, 0] - 0.5), 0).astype(np.int64)
+    x1 = np.minimum(np.floor(hi[:, 0] - 0.5), width - 1).astype(np.int64)
+    y0 = np.maximum(np.ceil(lo[:, 1] - 0.5), 0).astype(np.int64)
+    y1 = np.minimum(np.floor(hi[:, 1] - 0.5), height - 1).astype(np.int64)
+    live = np.flatnonzero((x0 <= x1) & (y0 <= y1))
+    px, py = pids % width, pids // width
+    if len(pids) * len(live) <= SMALL_PAIRS:  # few enough to test every pair: no binning
+        row = np.repeat(np.arange(len(pids)), len(live))
+        cand = np.tile(live, len(pids))
+    else:
+        row, cand = _binned(px, py, x0, x1, y0, y1, live, width, height)
+    x, y = px[row], py[row]
+    inside = (x >= x0[cand]) & (x <= x1[cand]) & (y >= y0[cand]) & (y <= y1[cand])
+    return row[inside], cand[inside]
+
+
+def _binned(px, py, x0, x1, y0, y1, live, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
+    """(query row, box) candidates: the boxes of each queried pixel's tile."""
+    tiles_x = (width + TILE - 1) // TILE
+    tx0, tx1, ty0, ty1 = x0[live] // TILE, x1[live] // TILE, y0[live] // TILE, y1[live] // TILE
+    nx, ny = tx1 - tx0 + 1, ty1 - ty0 + 1
+    box = np.repeat(live, nx * ny)
+    k = np.arange(len(box)) - np.repeat(np.cumsum(nx * ny) - nx * ny, nx * ny)
+    nxr = np.repeat(nx, nx * ny)
+    tile = (np.repeat(ty0, nx * ny) + k // nxr) * tiles_x + np.repeat(tx0, nx * ny) + k % nxr
+    order = np.argsort(tile, kind="stable")
+    box = box[order]
+    n_tiles = tiles_x * ((height + TILE - 1) // TILE)
+    per_tile = np.bincount(tile, minlength=n_tiles)
+    start = np.cumsum(per_tile) - per_tile
+    qt = (py // TILE) * tiles_x + px // TILE
+    count = per_tile[qt]
+    row = np.repeat(np.arange(len(px)), count)
+    return row, box[np.repeat(start[qt], count) + np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)]
+
+
+def near_points(pids: np.ndarray, p0: np.ndarray, p1: np.ndarray, radius: float, width: int, height: int
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(query row, segment, distance) for every segment p0[i] -> p1[i] whose centre line passes within `radius`
+    (inclusive) of the centre of pixel pids[row]: the pairs segment_neighbourhood gives at those pixels."""
+    p0 = np.asarray(p0, dtype=np.float64).reshape(-1, 2)
+    p1 = np.asarray(p1, dtype=np.float64).reshape(-1, 2)
+    row, seg = box_pairs(pids, np.minimum(p0, p1) - radius, np.maximum(p0, p1) + radius, width, height)
+    pids = np.asarray(pids, np.int64)[row]
+    dist = point_segment_distance(pids % width + 0.5, pids // width + 0.5, p0[seg], p1[seg])
+    near = dist <= radius
+    return row[near], seg[near], dist[near]
+
+
+def near_any(pids: np.ndarray, p0: np.ndarray, p1: np.ndarray, radius: float, width: int, height: int
+             ) -> np.ndarray:
+    """(len(pids),) bool: the pixel centre lies within radius of a segment (near_mask at those pixels)."""
+    row, _, _ = near_points(pids, p0, p1, radius, width, height)
+    out = np.zeros(len(pids), bool)
+    out[row] = True
+    return out

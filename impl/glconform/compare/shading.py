@@ -20,6 +20,7 @@ import numpy as np
 
 from ..scene import Scene
 from .error_model import PixelBounds, pixel_bounds
+from .pixels import packed_rgba8
 from .verdict import Tolerance
 
 # FLIP filters span a few dozen pixels at the default viewing distance; a crop this much larger than the
@@ -29,44 +30,52 @@ FLIP_MARGIN = 48
 
 @dataclass
 class Bounds:
-    lo: np.ndarray  # (N, 4) int64 lowest acceptable RGBA8 value per pixel
-    hi: np.ndarray  # (N, 4) int64 highest
+    lo: np.ndarray  # (m, 4) int64 lowest acceptable RGBA8 value, one row per pixel of ids
+    hi: np.ndarray  # (m, 4) int64 highest
     model: PixelBounds | None  # the error model's terms (None: the constant gate)
+    ids: np.ndarray  # (m,) sorted flat pixel ids the rows hold
 
 
 def bounds(scene: Scene, expected: np.ndarray, tolerance: Tolerance, reference_bits: int, backend_bits: int | None,
-           allowance: np.ndarray | None = None) -> Bounds:
-    """Per-pixel [lo, hi] for the (N, 4) flat expected image."""
-    expected = np.asarray(expected, dtype=np.int64)
-    extra = np.zeros(len(expected), np.int64) if allowance is None else np.floor(allowance).astype(np.int64)
+           allowance: np.ndarray | None = None, ids: np.ndarray | None = None, raster=None,
+           primitives: tuple | None = None) -> Bounds:
+    """Per-pixel [lo, hi] for the (N, 4) flat expected image, at the sorted pixel ids `ids` (default: all);
+    raster and primitives: the comparison's triangle fragments (compare.pixels.TriangleRaster) and window
+    primitives, shared."""
+    ids = np.arange(len(expected)) if ids is None else np.asarray(ids, np.int64)
+    expected = np.asarray(expected[ids], dtype=np.int64)
+    extra = np.zeros(len(ids), np.int64) if allowance is None else np.floor(allowance[ids]).astype(np.int64)
     if not tolerance.shading_model:
         margin = (tolerance.shading_lsb + extra)[:, None]
-        return Bounds(expected - margin, expected + margin, None)
-    model = pixel_bounds(scene, reference_bits, backend_bits, allowance)
+        return Bounds(expected - margin, expected + margin, None, ids)
+    model = pixel_bounds(scene, reference_bits, backend_bits, allowance, ids, raster, primitives)
     slack = int(tolerance.shading_slack_lsb)
     lo = np.where(model.covered[:, None], model.lo, expected - extra[:, None]) - slack
     hi = np.where(model.covered[:, None], model.hi, expected + extra[:, None]) + slack
-    return Bounds(np.minimum(lo, expected), np.maximum(hi, expected), model)
+    return Bounds(np.minimum(lo, expected), np.maximum(hi, expected), model, ids)
 
 
-def gate(candidates: np.ndarray, actual: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """(N,) bool: candidates with a channel outside [lo, hi]."""
-    actual = np.asarray(actual)
-    return candidates & ((actual < lo) | (actual > hi)).any(axis=1)
+def gate(actual: np.ndarray, b: Bounds) -> np.ndarray:
+    """(m,) bool: the pixels of b.ids with a channel outside [lo, hi]; actual: the (N, 4) flat image."""
+    a = np.asarray(actual)[b.ids]
+    return ((a < b.lo) | (a > b.hi)).any(axis=1)
 
 
 def excess(actual: np.ndarray, b: Bounds) -> np.ndarray:
-    """(N, 4) LSB by which each channel lies outside its bound (0 inside)."""
-    actual = np.asarray(actual, dtype=np.int64)
-    return np.maximum(np.maximum(b.lo - actual, actual - b.hi), 0)
+    """(m, 4) LSB by which each channel of the pixels of b.ids lies outside its bound (0 inside)."""
+    a = np.asarray(actual)[b.ids].astype(np.int64)
+    return np.maximum(np.maximum(b.lo - a, a - b.hi), 0)
 
 
 def bound_at(b: Bounds, actual: np.ndarray, pixel: int, width: int) -> dict:
-    """The bound at one pixel, in its channel furthest outside (else its widest channel), and its terms."""
-    out = excess(actual[pixel:pixel + 1], Bounds(b.lo[pixel:pixel + 1], b.hi[pixel:pixel + 1], None))[0]
-    channel = int(np.argmax(out)) if out.any() else int(np.argmax(b.hi[pixel] - b.lo[pixel]))
+    """The bound at one pixel (one of b.ids), in its channel furthest outside (else its widest channel), and its
+    terms."""
+    r = int(np.searchsorted(b.ids, pixel))
+    one = Bounds(b.lo[r:r + 1], b.hi[r:r + 1], None, b.ids[r:r + 1])
+    out = excess(actual, one)[0]
+    channel = int(np.argmax(out)) if out.any() else int(np.argmax(b.hi[r] - b.lo[r]))
     report = {"x": int(pixel % width), "y": int(pixel // width), "channel": "RGBA"[channel],
-              "value": int(actual[pixel, channel]), "lo": int(b.lo[pixel, channel]), "hi": int(b.hi[pixel, channel]),
+              "value": int(actual[pixel, channel]), "lo": int(b.lo[r, channel]), "hi": int(b.hi[r, channel]),
               "model": b.model is not None}
     if b.model is not None:
         report["terms"] = b.model.terms_at(pixel, channel)
@@ -98,13 +107,16 @@ def bound_text(bound: dict | None, tolerance: Tolerance) -> str:
 
 
 def statistics(expected: np.ndarray, actual: np.ndarray, diff: np.ndarray) -> dict[str, float]:
-    e = np.asarray(expected, dtype=np.uint8)
-    a = np.asarray(actual, dtype=np.uint8)
+    """All four channels of both images; diff: the (N,) compared difference (differing_pixels). The sums run over
+    the pixels whose values differ at all (the others add 0)."""
+    at = np.flatnonzero(packed_rgba8(expected) != packed_rgba8(actual))
+    e = np.asarray(expected, dtype=np.uint8).reshape(-1, 4)[at]
+    a = np.asarray(actual, dtype=np.uint8).reshape(-1, 4)[at]
     err = np.maximum(e, a) - np.minimum(e, a)  # |e - a| without leaving 8 bits
-    n = err.size
+    n = np.asarray(expected).size
     mse = float(np.square(err, dtype=np.uint16).sum(dtype=np.int64)) / n if n else 0.0
     stats = {"mean_error": float(err.sum(dtype=np.int64)) / n if n else 0.0,
-             "max_error": float(err.max()) if n else 0.0,
+             "max_error": float(err.max()) if err.size else 0.0,
              "mse": mse,
              "differing_pixels": float(np.count_nonzero(diff))}
     if mse > 0:
