@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..scene import Scene
-from .framebuffer import compose, to_unorm8
+from . import kernels
+from .framebuffer import compose, to_fixed, to_unorm8
 from .geometry import AttributeLayout, Primitives, window_primitives
 from .lighting import DEFAULT_READING, Reading, shade
 from .lines import segment_fragments
@@ -113,18 +114,69 @@ def render(scene: Scene, subpixel_bits: int = DEFAULT_SUBPIXEL_BITS, tie_rule: s
     """Render a scene to (height, width, 4) uint8 with row 0 the bottom row (reading: reference.lighting.Reading;
     interpolation: GL's ("perspective") or one of the other INTERPOLATIONS, for cause detection).
 
-    Depth test and blending act per pixel (GL 4.6 chapter 17), so a viewport larger than BAND_PIXELS is drawn as
-    bands of whole rows, one after the other, each with only its own fragments in memory."""
+    Scenes with interpolated colours and lines within int64 are drawn by the compiled kernels (reference.kernels),
+    fragment by fragment into the framebuffer. The others (lighting per fragment, lines clipped at the guard band)
+    take the fragment lists of triangles.py and lines.py: depth test and blending act per pixel (GL 4.6 chapter
+    17), so a viewport larger than BAND_PIXELS is drawn as bands of whole rows, one after the other, each with only
+    its own fragments in memory; the same images."""
+    return _render(scene, subpixel_bits, tie_rule, reading, interpolation, compiled=True)
+
+
+def render_by_fragments(scene: Scene, subpixel_bits: int = DEFAULT_SUBPIXEL_BITS, tie_rule: str = "top-left",
+                        reading: Reading = DEFAULT_READING, interpolation: str = "perspective") -> np.ndarray:
+    """render() from the fragment lists alone, never by the kernels: what the tests hold the kernels to."""
+    return _render(scene, subpixel_bits, tie_rule, reading, interpolation, compiled=False)
+
+
+def _render(scene: Scene, subpixel_bits: int, tie_rule: str, reading: Reading, interpolation: str,
+            compiled: bool) -> np.ndarray:
     if tie_rule not in TIE_RULES:
         raise ValueError(f"tie_rule {tie_rule!r}; allowed values: {', '.join(TIE_RULES)}")
     if interpolation not in INTERPOLATIONS:
         raise ValueError(f"interpolation {interpolation!r}; allowed values: {', '.join(INTERPOLATIONS)}")
     lines, tris, layout = window_primitives(scene, subpixel_bits, reading)
+    if compiled and not (layout.stage == "fragment" and scene.shade_model == "smooth") and not lines.exact_ends:
+        return _render_compiled(scene, lines, tris, subpixel_bits, tie_rule, interpolation)
     fragments = line_fragments(scene, lines, subpixel_bits)
     band = max(1, BAND_PIXELS // scene.width)
     return np.concatenate([_render_rows(scene, lines, tris, layout, fragments, subpixel_bits, tie_rule, reading,
                                         interpolation, (y, min(y + band, scene.height)))
                            for y in range(0, scene.height, band)], axis=0)
+
+
+def _render_compiled(scene: Scene, lines: Primitives, tris: Primitives, subpixel_bits: int, tie_rule: str,
+                     interpolation: str) -> np.ndarray:
+    """render() by the compiled kernels: the primitives in submission order (lines and triangles in runs of one
+    kind; the triangles of one clipped polygon share its order and keep their fan order)."""
+    image = np.empty((scene.height, scene.width, 4), np.uint8)
+    image[:] = to_unorm8(np.asarray(scene.clear_color, dtype=np.float64))
+    zbuf = np.full((scene.height, scene.width) if scene.depth_test else (1, 1),
+                   int(to_fixed(np.float64(scene.clear_depth))), np.int64)
+    state = (bool(scene.depth_test), kernels.DEPTH_CODES[scene.depth_func], scene.blend == "additive", image, zbuf)
+    perspective, smooth = interpolation != "window-linear", scene.shade_model == "smooth"
+    width = max(int(np.floor(scene.line_width + 0.5)), 1)
+    kind = np.concatenate([np.zeros(len(lines.order), np.int8), np.ones(len(tris.order), np.int8)])
+    by_order = np.argsort(np.concatenate([lines.order, tris.order]), kind="stable")
+    index = np.concatenate([np.arange(len(lines.order)), np.arange(len(tris.order))])[by_order]
+    kind = kind[by_order]
+    cuts = np.flatnonzero(np.diff(kind)) + 1
+    arrays = (_kernel_arrays(lines), _kernel_arrays(tris) + (np.ascontiguousarray(tris.front, bool),))
+    for run_kind, run in zip(kind[np.concatenate([[0], cuts])] if len(kind) else [], np.split(index, cuts)):
+        run = np.ascontiguousarray(run, np.int64)
+        if run_kind:
+            kernels.draw_triangles(*arrays[1], run, subpixel_bits, tie_rule == "top-left", perspective, smooth,
+                                   *state)
+        else:
+            kernels.draw_lines(*arrays[0], run, subpixel_bits, width, interpolation == "lines-reversed",
+                               perspective, smooth, *state)
+    return image
+
+
+def _kernel_arrays(prims: Primitives) -> tuple[np.ndarray, ...]:
+    """What the kernels read of a Primitives, C-contiguous in fixed dtypes (one compiled specialization each)."""
+    return (np.ascontiguousarray(prims.vertices, np.int64), np.ascontiguousarray(prims.window[..., 2], np.float64),
+            np.ascontiguousarray(prims.inv_w, np.float64), np.ascontiguousarray(prims.attributes, np.float64),
+            np.ascontiguousarray(prims.flat, np.float64))
 
 
 def _render_rows(scene: Scene, lines: Primitives, tris: Primitives, layout: AttributeLayout, fragments,

@@ -1,0 +1,259 @@
+"""Compiled (numba) kernels: triangles and lines rasterized, shaded and resolved into the framebuffer in one pass.
+
+They are the renderer's fast path for every scene whose colours are interpolated (not lit per fragment) and whose
+lines lie within int64 (none clipped at the guard band). Primitives are drawn in submission order, one fragment at a
+time, straight into the image and depth buffer: GL's own sequential model (17.3.4, 17.3.6), which
+framebuffer.compose resolves without a sequential scan. The integer arithmetic is that of triangles.py (exact row
+spans of the three edge functions, the tie rule) and lines.py (the diamond-exit rule, its perturbation, half-open
+ends, wide lines), which stay the readable form, give the comparator its fragment lists and are the independent
+computation the tests hold these kernels to. The float operations are renderer.py's, in the same order (numba
+without fast-math neither reassociates nor fuses a multiply and an add), so the images are bit-identical.
+
+Compiled on first use and cached on disk (numba's cache: __pycache__ beside this file, or the user's cache directory
+where that is read-only), one specialization each: the renderer passes C-contiguous arrays of fixed dtypes. The
+helpers take and return scalars only: numba reference-counts every array handed to a function, which per fragment
+would cost more than the fragment itself.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from ..scene.model import DEPTH_FUNCS
+
+# error_model="numpy": no divisor here is zero (S, a triangle's area, a segment's den > 0 where used), and no
+# ZeroDivisionError checks are compiled in
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+_inline = numba.njit(inline="always", error_model="numpy")
+DEPTH_TOP = float((1 << 32) - 1)  # framebuffer.DEPTH_BITS fixed point
+DEPTH_CODES = {name: code for code, name in enumerate(DEPTH_FUNCS)}
+NEVER, LESS, EQUAL, LEQUAL, GREATER, NOTEQUAL, GEQUAL, ALWAYS = range(8)
+assert DEPTH_FUNCS == ("never", "less", "equal", "lequal", "greater", "notequal", "gequal", "always")
+
+
+@_inline
+def _clip(v, lo, hi):
+    """np.clip of a float: min(max(v, lo), hi), NaN kept."""
+    if v != v:
+        return v
+    v = v if v > lo else lo
+    return v if v < hi else hi
+
+
+@_inline
+def _unorm8(c):
+    """framebuffer.to_unorm8 of one channel."""
+    return np.int64(np.floor(_clip(c, 0.0, 1.0) * 255.0 + 0.5))
+
+
+@_inline
+def _to_fixed(depth):
+    """framebuffer.to_fixed of one depth."""
+    return np.int64(_clip(np.floor(depth * DEPTH_TOP + 0.5), 0.0, DEPTH_TOP))
+
+
+@_inline
+def _passes(func, fixed, stored):
+    """The depth test (17.3.4) of a fragment's fixed-point depth against the stored one."""
+    if func == LESS:
+        return fixed < stored
+    if func == LEQUAL:
+        return fixed <= stored
+    if func == GREATER:
+        return fixed > stored
+    if func == GEQUAL:
+        return fixed >= stored
+    if func == EQUAL:
+        return fixed == stored
+    if func == NOTEQUAL:
+        return fixed != stored
+    return func == ALWAYS
+
+
+@_inline
+def _blend(stored, value, additive):
+    """GL_ONE, GL_ONE clamped (the channels are never negative, so clamping each sum equals clamping the total), or
+    the fragment's value."""
+    return min(np.int64(stored) + value, 255) if additive else value
+
+
+@_inline
+def _ceil_div(a, b):
+    return -((-a) // b)
+
+
+@_inline
+def _normalized(w0, w1, w2, i0, i1, i2, perspective):
+    """renderer._interpolate's vertex weights: barycentrics times 1/w (perspective) or as they are, over their sum
+    (left to right, as numpy sums a row); w2 = i2 = 0 for lines (adding 0.0 changes no sum of weights >= 0)."""
+    if perspective:
+        w0, w1, w2 = w0 * i0, w1 * i1, w2 * i2
+    total = (w0 + w1) + w2
+    return w0 / total, w1 / total, w2 / total
+
+
+@_jit
+def draw_triangles(vertices, z, inv_w, attrs, flat, front, sequence, bits, top_left, perspective, smooth,
+                   depth_test, depth_func, additive, image, zbuf):
+    """Triangles sequence[0], sequence[1], ... of (n, 3, 2) snapped vertices into image ((H, W, 4) uint8) and zbuf
+    ((H, W) int64 fixed-point depths): triangles.triangle_fragments' exact row spans, renderer._render_rows'
+    colours and depths, framebuffer.compose's depth test and blending."""
+    s = np.int64(1) << bits
+    h = s // 2
+    height, width = image.shape[0], image.shape[1]
+    v = np.empty((3, 2), np.int64)
+    edges = np.empty((3, 4), np.int64)  # per edge (opposite vertex e): f at the box's first centre, x step, y step, need
+    frow = np.empty(3, np.int64)
+    colour = np.empty((3, 4))
+    for q in range(len(sequence)):
+        p = sequence[q]
+        v[:] = vertices[p]
+        area = (v[1, 0] - v[0, 0]) * (v[2, 1] - v[0, 1]) - (v[2, 0] - v[0, 0]) * (v[1, 1] - v[0, 1])
+        cw = area < 0
+        if cw:  # orient counter-clockwise
+            for k in range(2):
+                v[1, k], v[2, k] = v[2, k], v[1, k]
+        area = abs(area)
+        if area == 0:
+            continue
+        x0 = max(_ceil_div(min(v[0, 0], v[1, 0], v[2, 0]) - h, s), 0)
+        x1 = min((max(v[0, 0], v[1, 0], v[2, 0]) - h) // s, width - 1)
+        y0 = max(_ceil_div(min(v[0, 1], v[1, 1], v[2, 1]) - h, s), 0)
+        y1 = min((max(v[0, 1], v[1, 1], v[2, 1]) - h) // s, height - 1)
+        nx = x1 - x0 + 1
+        for e in range(3):
+            a, b = (e + 1) % 3, (e + 2) % 3
+            dx, dy = v[b, 0] - v[a, 0], v[b, 1] - v[a, 1]
+            edges[e, 0] = dx * ((y0 * s + h) - v[a, 1]) - dy * ((x0 * s + h) - v[a, 0])
+            edges[e, 1] = -dy * s
+            edges[e, 2] = dx * s
+            owned = dy < 0 or (dy == 0 and (dx < 0 if top_left else dx > 0))  # triangles._owned
+            edges[e, 3] = 0 if owned else 1
+        side = 0 if front[p] else 4  # AttributeLayout.FRONT or BACK
+        for k in range(3):
+            for c in range(4):
+                colour[k, c] = attrs[p, k, side + c] if smooth else _unorm8(flat[p, side + c])
+        for j in range(y1 - y0 + 1):
+            # triangles._inside_fragments: the accepted i of row j solved from f0 + j*sy + i*sx >= need
+            lo, hi = np.int64(0), nx - 1
+            for e in range(3):
+                frow[e] = edges[e, 0] + j * edges[e, 2]
+                c = edges[e, 3] - frow[e]  # i * step >= c
+                st = edges[e, 1]
+                if st > 0:
+                    lo = max(lo, _ceil_div(c, st))
+                elif st < 0:
+                    hi = min(hi, c // st)
+                elif c > 0:
+                    hi = -1
+            y = y0 + j
+            for i in range(lo, hi + 1):
+                x = x0 + i
+                w0 = (frow[0] + i * edges[0, 1]) / area
+                w1 = (frow[1] + i * edges[1, 1]) / area
+                w2 = (frow[2] + i * edges[2, 1]) / area
+                if cw:  # weights follow the caller's vertex order
+                    w1, w2 = w2, w1
+                if depth_test:  # linear in window space, summed in numpy's einsum order for three terms
+                    fixed = _to_fixed((w0 * z[p, 0] + w2 * z[p, 2]) + w1 * z[p, 1])
+                    if not _passes(depth_func, fixed, zbuf[y, x]):
+                        continue
+                    zbuf[y, x] = fixed
+                q0, q1, q2 = _normalized(w0, w1, w2, inv_w[p, 0], inv_w[p, 1], inv_w[p, 2], perspective)
+                for c in range(4):
+                    value = _unorm8((colour[0, c] * q0 + colour[1, c] * q1) + colour[2, c] * q2) if smooth \
+                        else np.int64(colour[0, c])
+                    image[y, x, c] = _blend(image[y, x, c], value, additive)
+
+
+@_inline
+def _endpoint_diamond(px, py, s):
+    """lines._endpoint_diamond of one point: (x, y, whether its perturbed point lies in that open diamond)."""
+    h = s // 2
+    cx, cy = _ceil_div(px, s) - 1, _ceil_div(py, s) - 1
+    u, v = px - (cx * s + h), py - (cy * s + h)
+    l1 = abs(u) + abs(v)
+    return cx, cy, l1 < h or (l1 == h and u > 0)
+
+
+@_inline
+def _segment_setup(ax, ay, bx, by, s):
+    """lines.diamond_exit_fragments' per-segment integers: (count, x_major, col0, cdir, n0, nstep, den, up)."""
+    h = s // 2
+    x_major = abs(bx - ax) >= abs(by - ay)
+    am, an, dm, dn = (ax, ay, bx - ax, by - ay) if x_major else (ay, ax, by - ay, bx - ax)
+    lo, hi = min(am, am + dm), max(am, am + dm)
+    c_lo = _ceil_div(lo - h, s)
+    c_hi = _ceil_div(hi - h, s) - 1
+    col0, cdir = (c_lo, 1) if dm > 0 else (c_hi, -1)
+    sign = -1 if dm < 0 else 1
+    return (max(c_hi - c_lo + 1, 0), x_major, col0, cdir, (an * dm + dn * (col0 * s + h - am)) * sign,
+            dn * cdir * s * sign, dm * sign * s, x_major and dn * dm > 0)
+
+
+@_inline
+def _column_fragment(col0, cdir, n0, nstep, den, up, step, x_major):
+    """Column fragment `step` of a segment: the diamond the line crosses at that column's centre, where the minor
+    coordinate is num / den; on an exact corner the perturbation moves the line up for a positive x-major slope,
+    down otherwise."""
+    col = col0 + cdir * step
+    num = n0 + nstep * step
+    q = num // den
+    row = q - 1 if (num - q * den == 0 and not up) else q
+    return (col, row) if x_major else (row, col)
+
+
+@_jit
+def draw_lines(vertices, z, inv_w, attrs, flat, sequence, bits, line_width, reverse, perspective, smooth,
+               depth_test, depth_func, additive, image, zbuf):
+    """Lines sequence[0], ... of (n, 2, 2) snapped vertices (all within int64: none clipped at the guard band) by
+    the diamond-exit rule, line_width fragments wide, each segment's fragments in lines.py's order: the diamond
+    holding p_a (unless it is a column fragment or p_b's), then the column fragments, less the last one when it
+    holds p_b (half-open); colours and depths from t at each fragment centre (renderer.line_fragments)."""
+    s = np.int64(1) << bits
+    sf = float(s)
+    height, width = image.shape[0], image.shape[1]
+    colour = np.empty((2, 4))
+    for q in range(len(sequence)):
+        p = sequence[q]
+        ax, ay, bx, by = vertices[p, 0, 0], vertices[p, 0, 1], vertices[p, 1, 0], vertices[p, 1, 1]
+        pa0, pa1 = ax / sf, ay / sf
+        d0, d1 = (bx - ax) / sf, (by - ay) / sf
+        length2 = max(d0 * d0 + d1 * d1, 1e-30)
+        shift = (line_width - 1) * s // 2  # wide lines: the segment moved by -(w-1)/2 along the minor axis
+        if abs(bx - ax) >= abs(by - ay):
+            ay, by = ay - shift, by - shift
+        else:
+            ax, bx = ax - shift, bx - shift
+        count, x_major, col0, cdir, n0, nstep, den, up = _segment_setup(ax, ay, bx, by, s)
+        sx, sy, start_in = _endpoint_diamond(ax, ay, s)
+        ex, ey, end_in = _endpoint_diamond(bx, by, s)
+        same_start = drop_last = False
+        if count > 0:
+            fx, fy = _column_fragment(col0, cdir, n0, nstep, den, up, 0, x_major)
+            same_start = fx == sx and fy == sy
+            fx, fy = _column_fragment(col0, cdir, n0, nstep, den, up, count - 1, x_major)
+            drop_last = end_in and fx == ex and fy == ey
+        extra = 1 if start_in and not same_start and not (end_in and sx == ex and sy == ey) else 0
+        for k in range(2):
+            for c in range(4):
+                colour[k, c] = attrs[p, k, c] if smooth else _unorm8(flat[p, c])
+        for m in range(count - (1 if drop_last else 0) + extra):
+            fx, fy = (sx, sy) if m < extra else _column_fragment(col0, cdir, n0, nstep, den, up, m - extra, x_major)
+            for k in range(line_width):  # lines.wide_line_fragments: w fragments along the minor axis
+                x, y = (fx, fy + k) if x_major else (fx + k, fy)
+                if x < 0 or x >= width or y < 0 or y >= height:
+                    continue
+                t = (x + 0.5 - pa0) * d0
+                t = _clip((t + (y + 0.5 - pa1) * d1) / length2, 0.0, 1.0)
+                w0, w1 = (t, 1 - t) if reverse else (1 - t, t)
+                if depth_test:
+                    fixed = _to_fixed(w0 * z[p, 0] + w1 * z[p, 1])
+                    if not _passes(depth_func, fixed, zbuf[y, x]):
+                        continue
+                    zbuf[y, x] = fixed
+                q0, q1, _ = _normalized(w0, w1, 0.0, inv_w[p, 0], inv_w[p, 1], 0.0, perspective)
+                for c in range(4):
+                    value = _unorm8(colour[0, c] * q0 + colour[1, c] * q1) if smooth else np.int64(colour[0, c])
+                    image[y, x, c] = _blend(image[y, x, c], value, additive)
