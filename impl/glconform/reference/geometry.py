@@ -7,6 +7,7 @@ differences, so it lives apart from the rasterizers.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field
 from fractions import Fraction
 
@@ -68,14 +69,24 @@ def attribute_layout(scene: Scene) -> AttributeLayout:
     return AttributeLayout("colour", 8)
 
 
+def vertex_array(values, width: int) -> np.ndarray:
+    """A Draw's tuple of vertex tuples (width floats each, as the Scene pads them) as an (N, width) float64 array.
+    np.fromiter over the flattened tuples is ~3x faster than np.asarray, which must discover the nesting; the same
+    floats (float64 holds every Python float)."""
+    if isinstance(values, np.ndarray):
+        return np.asarray(values, np.float64).reshape(len(values), width)
+    flat = np.fromiter(itertools.chain.from_iterable(values), np.float64, count=len(values) * width)
+    return flat.reshape(len(values), width)
+
+
 def _vertex_attributes(scene: Scene, draw: Draw, eye: np.ndarray, layout: AttributeLayout,
                        reading: Reading = DEFAULT_READING) -> np.ndarray:
     n = len(draw.positions)
-    colors = np.asarray(draw.colors if draw.colors is not None else [(1.0, 1.0, 1.0, 1.0)] * n, dtype=np.float64)
+    colors = vertex_array(draw.colors, 4) if draw.colors is not None else np.ones((n, 4))
     if scene.lighting is None:
         c = np.clip(colors, 0.0, 1.0)  # GL 2.1 section 2.14.8: colours are clamped when lighting is off
         return np.concatenate([c, c], axis=1)
-    normals = np.asarray(draw.normals if draw.normals is not None else [(0.0, 0.0, 1.0)] * n, dtype=np.float64)
+    normals = vertex_array(draw.normals, 3) if draw.normals is not None else np.tile([0.0, 0.0, 1.0], (n, 1))
     mv = np.asarray(scene.modelview, dtype=np.float64)
     n_eye = eye_normals(scene.lighting, mv, normals)
     if layout.stage == "fragment":
@@ -252,7 +263,7 @@ def _line_primitives(scene: Scene, parts: list, subpixel_bits: int) -> Primitive
     for row in exact:  # window x, y of a band-clipped end: the grid point on the snapped segment
         window[row, :, :2] = snapped[row] / float(1 << subpixel_bits)
     rows = np.flatnonzero(keep)
-    renumber = {int(r): k for k, r in enumerate(rows)}
+    renumber = np.cumsum(keep) - 1  # a kept row's index among the kept
     return Primitives(
         vertices=snapped[rows], window=window[rows], inv_w=inv_w[rows], attributes=attrs[rows],
         flat=np.concatenate([p[2] for p in parts])[rows],
@@ -260,7 +271,7 @@ def _line_primitives(scene: Scene, parts: list, subpixel_bits: int) -> Primitive
         front=np.ones(len(rows), bool),
         draw_index=np.concatenate([np.full(len(p[0]), p[4], np.int64) for p in parts])[rows],
         primitive_index=np.concatenate([p[5] for p in parts]).astype(np.int64)[rows],
-        exact_ends={renumber[r]: e for r, e in exact.items()})
+        exact_ends={int(renumber[r]): e for r, e in exact.items()})
 
 
 def _triangle_primitives(scene: Scene, parts: list, subpixel_bits: int) -> Primitives:
@@ -290,7 +301,7 @@ def window_primitives(scene: Scene, subpixel_bits: int = 8, reading: Reading = D
     parts = {2: [], 3: []}
     order = 0
     for di, draw in enumerate(scene.draws):
-        pos = np.asarray(draw.positions, dtype=np.float64)
+        pos = vertex_array(draw.positions, 4)
         eye = pos @ mv.T
         clip = eye @ proj.T
         attrs = _vertex_attributes(scene, draw, eye, layout, reading)
