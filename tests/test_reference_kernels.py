@@ -1,0 +1,132 @@
+"""The compiled kernels (reference.kernels, what render() draws with) against independent computations: the per-pixel
+evaluation of the edge functions and the rational diamond-exit oracle on hand-picked and random coordinates, and
+the fragment-list renderer (triangles.py, lines.py, framebuffer.compose: a different algorithm for every step) on
+random scenes with every depth function, blending, flat and two-sided colours, perspective, clipping, wide lines,
+both tie rules and mixed lines and triangles, image for image."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_reference_lines import _special_points, oracle
+from test_reference_spans import _brute_force
+
+from glconform.reference.renderer import render, render_by_fragments
+from glconform.scene import Draw, Scene
+from glconform.scene.matrices import pixel_ortho
+from glconform.scene.model import DEPTH_FUNCS
+
+WHITE = (1.0, 1.0, 1.0, 1.0)
+
+
+def _pixels(image):
+    ys, xs = np.nonzero(image[:, :, 0])
+    return set(zip(xs.tolist(), ys.tolist()))
+
+
+def _drawn(mode, points, size, bits=8, rule="top-left"):
+    scene = Scene(id="t/kernel", width=size, height=size, projection=pixel_ortho(size, size),
+                  draws=(Draw(mode=mode, positions=tuple((float(x), float(y), 0.0, 1.0) for x, y in points),
+                              colors=(WHITE,) * len(points)),))
+    return _pixels(render(scene, bits, rule))
+
+
+@pytest.mark.parametrize("rule", ["top-left", "bottom-left"])
+def test_kernel_coverage_matches_a_per_pixel_evaluation(rule):
+    rng = np.random.default_rng(11)
+    bits, size = 4, 12
+    s = 1 << bits
+    for k in range(60):
+        # vertices on half-pixel multiples: centres exactly on edges and vertices, horizontal edges through centres
+        tri = rng.integers(-4, 2 * size + 4, (3, 2)) * (s // 2)
+        if k % 2:
+            tri[1, 1] = tri[0, 1] = (2 * int(rng.integers(0, size)) + 1) * (s // 2)
+        assert _drawn("triangles", tri / s, size, bits, rule) == _brute_force(tri, bits, size, size, rule), tri
+
+
+def test_kernel_shared_edges_of_a_fan_are_hit_once():
+    # a fan around a pixel centre, its spokes through pixel centres: additive counting sees every centre once
+    spokes = [(8 + dx, 8 + dy) for dx, dy in ((4, 0), (4, 4), (0, 4), (-4, 4), (-4, 0), (-4, -4), (0, -4), (4, -4),
+                                              (4, 0))]
+    points = [(8.5, 8.5)] + [(x + 0.5, y + 0.5) for x, y in spokes]
+    c = (16 / 255,) * 4
+    scene = Scene(id="t/fan", width=20, height=20, projection=pixel_ortho(20, 20), blend="additive",
+                  clear_color=(0.0, 0.0, 0.0, 0.0),
+                  draws=(Draw(mode="triangle_fan", positions=tuple((x, y, 0.0, 1.0) for x, y in points),
+                              colors=(c,) * len(points)),))
+    counts = render(scene)[:, :, 0] // 16
+    assert counts.max() == 1
+    assert counts.sum() == 64  # the 8x8 square of centres inside the fan's outline, each once
+
+
+def test_kernel_lines_match_the_oracle_on_special_endpoints():
+    ends = [(3 + dx, 3 + dy) for dx, dy in ((4, 1), (1, 4), (-4, 1), (-1, 4), (4, -1), (1, -4), (-4, -1), (-1, -4),
+                                            (4, 0), (0, 4), (3, 3), (-3, -3))]
+    for a in _special_points():
+        for e in ends:
+            b = (e[0] + a[0] - 3, e[1] + a[1] - 3)
+            want = {(x, y) for x, y in oracle(*a, *b) if 0 <= x < 12 and 0 <= y < 12}
+            assert _drawn("lines", (a, b), 12) == want, (a, b)
+
+
+def test_kernel_lines_match_the_oracle_on_random_grid_segments():
+    rng = np.random.default_rng(5)
+    for _ in range(100):
+        ax, ay, bx, by = (rng.integers(0, 16 * 12, 4) / 16).tolist()
+        want = {(x, y) for x, y in oracle(ax, ay, bx, by) if 0 <= x < 12 and 0 <= y < 12}
+        assert _drawn("lines", ((ax, ay), (bx, by)), 12) == want, (ax, ay, bx, by)
+
+
+def test_kernel_wide_line_by_hand():
+    # width 3, x-major from (2.5, 6.5) to (9.5, 6.5): the line moved to y = 5.5 covers rows 5..7 of columns 2..8
+    scene = Scene(id="t/wide", width=12, height=12, projection=pixel_ortho(12, 12), line_width=3.0,
+                  draws=(Draw(mode="lines", positions=((2.5, 6.5, 0.0, 1.0), (9.5, 6.5, 0.0, 1.0)),
+                              colors=(WHITE,) * 2),))
+    assert _pixels(render(scene)) == {(x, y) for x in range(2, 9) for y in (5, 6, 7)}
+
+
+def _random_scene(rng, k):
+    """Small scenes on a coarse grid (so ties and equal depths occur), in perspective, some reaching past the near
+    plane, lines and triangles interleaved."""
+    size = 24
+    draws = []
+    for d in range(int(rng.integers(1, 4))):
+        mode = ("triangles", "triangle_strip", "triangle_fan", "lines", "line_strip", "line_loop")[
+            int(rng.integers(0, 6))]
+        n = int(rng.integers(3, 10))
+        w = rng.choice([1.0, 1.0, 0.5, 2.0], n)
+        xy = rng.integers(-4, 8 * size + 4, (n, 2)) / 8.0 / size * 2 - 1  # NDC on a 1/8 pixel grid
+        z = rng.choice([-0.5, 0.0, 0.25, 0.5, -1.5], n)  # -1.5: beyond the near plane
+        pos = np.column_stack([xy * w[:, None], z * w, w])
+        colors = rng.choice([0.0, 0.25, 1 / 3, 0.5, 0.9, 1.0], (n, 4))
+        draws.append(Draw(mode=mode, positions=tuple(map(tuple, pos.tolist())),
+                          colors=tuple(map(tuple, colors.tolist()))))
+    return Scene(id=f"t/random{k}", width=size, height=size, draws=tuple(draws),
+                 clear_color=(0.1, 0.2, 0.3, 1.0), shade_model=("smooth", "flat")[k % 2],
+                 blend=("none", "additive")[(k // 2) % 2], depth_test=bool((k // 4) % 2),
+                 depth_func=DEPTH_FUNCS[k % len(DEPTH_FUNCS)], clear_depth=(1.0, 0.5)[(k // 3) % 2],
+                 line_width=(1.0, 2.0, 3.0)[k % 3])
+
+
+@pytest.mark.parametrize("interpolation", ["perspective", "window-linear", "lines-reversed"])
+def test_kernels_draw_what_the_fragment_lists_resolve(interpolation):
+    rng = np.random.default_rng(3)
+    differing, drawn = [], 0
+    for k in range(48):
+        scene = _random_scene(rng, k)
+        bits, rule = (8, 4, 2)[k % 3], ("top-left", "bottom-left")[(k // 5) % 2]
+        compiled = render(scene, bits, rule, interpolation=interpolation)
+        if not np.array_equal(compiled, render_by_fragments(scene, bits, rule, interpolation=interpolation)):
+            differing.append(k)
+        drawn += bool((compiled != compiled[0, 0]).any())
+    assert not differing, f"scenes {differing} differ"
+    assert drawn >= 36  # the scenes draw something (a few are clipped away or fail every depth test)
+
+
+def test_kernels_with_two_sided_vertex_lighting_match_the_fragment_lists():
+    from glconform.run import suite_scenes
+    lit = [s for s in suite_scenes(["lighting"]) if s.lighting is not None and s.lighting.two_side
+           and s.lighting.stage == "vertex"]
+    assert len(lit) >= 8
+    for scene in lit:
+        assert np.array_equal(render(scene), render_by_fragments(scene)), scene.id
