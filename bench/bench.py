@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -84,6 +85,48 @@ def targets(gl, bits: int, repeat: int) -> None:
         t_gl = timed(lambda: gl.render(scene), repeat)[0] if gl else float("nan")
         row(f"{kind} {size}^2 x{count}", f"{t_ref:.3f}", f"{t_gl:.3f}", f"{t_ref / t_gl:.1f}x",
             f"<= {REFERENCE_TARGET:g}x")
+    jit_cache_times()
+
+
+# A new process renders one small scene of each kind: the first render compiles the reference's kernels (numba) or
+# loads them from numba's cache
+JIT_PROBE = """
+import sys, time
+t0 = time.perf_counter()
+sys.path.insert(0, {bench!r})
+from bench_scenes import random_scene
+from glconform.reference import render
+times = [time.perf_counter() - t0]
+for kind in ("triangles", "lines"):
+    scene = random_scene(kind, 64, 10)
+    t = time.perf_counter()
+    render(scene)
+    times.append(time.perf_counter() - t)
+print(*times)
+"""
+
+
+def jit_cache_times() -> None:
+    """The reference's compile cost: a new process with an empty numba cache (cold), then another one with the
+    cache the first wrote (warm). NUMBA_CACHE_DIR keeps the checkout's own cache (reference/__pycache__) out."""
+    print("  compiled kernels, one new process each (numba cache in a fresh NUMBA_CACHE_DIR):")
+    row("  cache", "import s", "1st triangles s", "1st lines s", "process s", "process cpu s")
+    with tempfile.TemporaryDirectory() as cache:
+        for label in ("cold (empty)", "warm (filled)"):
+            t, cpu = time.perf_counter(), _children_cpu()
+            proc = subprocess.run([sys.executable, "-c", JIT_PROBE.format(bench=str(ROOT / "bench"))],
+                                  capture_output=True, text=True, env={**clean_env(), "NUMBA_CACHE_DIR": cache})
+            wall, cpu = time.perf_counter() - t, _children_cpu() - cpu
+            if proc.returncode:
+                row(f"  {label}", f"failed: {proc.stderr.strip().splitlines()[-1:]}")
+                continue
+            row(f"  {label}", *(f"{float(x):.2f}" for x in proc.stdout.split()), f"{wall:.2f}", f"{cpu:.2f}")
+
+
+def _children_cpu() -> float:
+    """User + system CPU seconds of the finished child processes (less noisy than wall time on a shared machine)."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def whole_run(repeat: int) -> None:
