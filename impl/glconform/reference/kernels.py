@@ -25,11 +25,17 @@ from ..scene.model import DEPTH_FUNCS
 # error_model="numpy": no divisor here is zero (S, a triangle's area, a segment's den > 0 where used), and no
 # ZeroDivisionError checks are compiled in
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+_jit_parallel = numba.njit(cache=True, nogil=True, error_model="numpy", parallel=True)
 _inline = numba.njit(inline="always", error_model="numpy")
 DEPTH_TOP = float((1 << 32) - 1)  # framebuffer.DEPTH_BITS fixed point
 DEPTH_CODES = {name: code for code, name in enumerate(DEPTH_FUNCS)}
 NEVER, LESS, EQUAL, LEQUAL, GREATER, NOTEQUAL, GEQUAL, ALWAYS = range(8)
 assert DEPTH_FUNCS == ("never", "less", "equal", "lequal", "greater", "notequal", "gequal", "always")
+
+
+def threads() -> int:
+    """How many bands of rows draw_lines draws at once: numba's threads (NUMBA_NUM_THREADS, the cores by default)."""
+    return numba.get_num_threads()
 
 
 @_inline
@@ -204,20 +210,36 @@ def _column_fragment(col0, cdir, n0, nstep, den, up, step, x_major):
     return (col, row) if x_major else (row, col)
 
 
-@_jit
+@_jit_parallel
 def draw_lines(vertices, z, inv_w, attrs, flat, sequence, bits, line_width, reverse, perspective, smooth,
-               depth_test, depth_func, additive, image, zbuf):
+               depth_test, depth_func, additive, image, zbuf, bands):
     """Lines sequence[0], ... of (n, 2, 2) snapped vertices (all within int64: none clipped at the guard band) by
-    the diamond-exit rule, line_width fragments wide, each segment's fragments in lines.py's order: the diamond
-    holding p_a (unless it is a column fragment or p_b's), then the column fragments, less the last one when it
-    holds p_b (half-open); colours and depths from t at each fragment centre (renderer.line_fragments)."""
+    the diamond-exit rule, line_width fragments wide, into image and zbuf: `bands` bands of rows at once, each
+    drawing every line's fragments within its rows in submission order (the pixels of a band are its own)."""
+    height = image.shape[0]
+    for band in numba.prange(bands):
+        _draw_lines_band(vertices, z, inv_w, attrs, flat, sequence, bits, line_width, reverse, perspective, smooth,
+                         depth_test, depth_func, additive, image, zbuf, height * band // bands,
+                         height * (band + 1) // bands)
+
+
+@numba.njit(error_model="numpy", nogil=True)
+def _draw_lines_band(vertices, z, inv_w, attrs, flat, sequence, bits, line_width, reverse, perspective, smooth,
+                     depth_test, depth_func, additive, image, zbuf, y_lo, y_hi):
+    """draw_lines within rows [y_lo, y_hi): each segment's fragments in lines.py's order (the diamond holding p_a,
+    unless it is a column fragment or p_b's, then the column fragments, less the last one when it holds p_b:
+    half-open), colours and depths from t at each fragment centre (renderer.line_fragments)."""
     s = np.int64(1) << bits
     sf = float(s)
-    height, width = image.shape[0], image.shape[1]
+    width = image.shape[1]
     colour = np.empty((2, 4))
     for q in range(len(sequence)):
         p = sequence[q]
         ax, ay, bx, by = vertices[p, 0, 0], vertices[p, 0, 1], vertices[p, 1, 0], vertices[p, 1, 1]
+        # a segment's fragments lie within a pixel of its ends' rows (wide ones up to line_width more): skip it
+        # where that misses the band
+        if (max(ay, by) // s + 2 < y_lo - line_width) or (min(ay, by) // s - 2 >= y_hi + line_width):
+            continue
         pa0, pa1 = ax / sf, ay / sf
         d0, d1 = (bx - ax) / sf, (by - ay) / sf
         length2 = max(d0 * d0 + d1 * d1, 1e-30)
@@ -243,7 +265,7 @@ def draw_lines(vertices, z, inv_w, attrs, flat, sequence, bits, line_width, reve
             fx, fy = (sx, sy) if m < extra else _column_fragment(col0, cdir, n0, nstep, den, up, m - extra, x_major)
             for k in range(line_width):  # lines.wide_line_fragments: w fragments along the minor axis
                 x, y = (fx, fy + k) if x_major else (fx + k, fy)
-                if x < 0 or x >= width or y < 0 or y >= height:
+                if x < 0 or x >= width or y < y_lo or y >= y_hi:
                     continue
                 t = (x + 0.5 - pa0) * d0
                 t = _clip((t + (y + 0.5 - pa1) * d1) / length2, 0.0, 1.0)

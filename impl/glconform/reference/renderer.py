@@ -168,7 +168,7 @@ def _render_compiled(scene: Scene, lines: Primitives, tris: Primitives, subpixel
                                    *state)
         else:
             kernels.draw_lines(*arrays[0], run, subpixel_bits, width, interpolation == "lines-reversed",
-                               perspective, smooth, *state)
+                               perspective, smooth, *state, kernels.threads())
     return image
 
 
