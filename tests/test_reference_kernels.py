@@ -1,15 +1,15 @@
-"""The compiled kernels (reference.kernels, what render() draws with) against independent computations: the per-pixel
-evaluation of the edge functions and the rational diamond-exit oracle on hand-picked and random coordinates, and
-the fragment-list renderer (triangles.py, lines.py, framebuffer.compose: a different algorithm for every step) on
-random scenes with every depth function, blending, flat and two-sided colours, perspective, clipping, wide lines,
-both tie rules and mixed lines and triangles, image for image."""
+"""The compiled kernels (reference.kernels, what render() draws with) against independent computations: the rational
+diamond-exit oracle on hand-picked and random coordinates (the triangles' per-pixel evaluation of the edge functions
+is in test_reference_spans), hand-worked cases, and the fragment-list renderer (triangles.py, lines.py,
+framebuffer.compose: a different algorithm for every step) on random scenes with every depth function, blending,
+flat and two-sided colours, perspective, clipping, wide lines, both tie rules and mixed lines and triangles, image
+for image."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 from test_reference_lines import _special_points, oracle
-from test_reference_spans import _brute_force
 
 from glconform.reference.renderer import render, render_by_fragments
 from glconform.scene import Draw, Scene
@@ -24,24 +24,11 @@ def _pixels(image):
     return set(zip(xs.tolist(), ys.tolist()))
 
 
-def _drawn(mode, points, size, bits=8, rule="top-left"):
+def _drawn(mode, points, size):
     scene = Scene(id="t/kernel", width=size, height=size, projection=pixel_ortho(size, size),
                   draws=(Draw(mode=mode, positions=tuple((float(x), float(y), 0.0, 1.0) for x, y in points),
                               colors=(WHITE,) * len(points)),))
-    return _pixels(render(scene, bits, rule))
-
-
-@pytest.mark.parametrize("rule", ["top-left", "bottom-left"])
-def test_kernel_coverage_matches_a_per_pixel_evaluation(rule):
-    rng = np.random.default_rng(11)
-    bits, size = 4, 12
-    s = 1 << bits
-    for k in range(60):
-        # vertices on half-pixel multiples: centres exactly on edges and vertices, horizontal edges through centres
-        tri = rng.integers(-4, 2 * size + 4, (3, 2)) * (s // 2)
-        if k % 2:
-            tri[1, 1] = tri[0, 1] = (2 * int(rng.integers(0, size)) + 1) * (s // 2)
-        assert _drawn("triangles", tri / s, size, bits, rule) == _brute_force(tri, bits, size, size, rule), tri
+    return _pixels(render(scene))
 
 
 def test_kernel_shared_edges_of_a_fan_are_hit_once():
