@@ -117,3 +117,17 @@ def test_kernels_with_two_sided_vertex_lighting_match_the_fragment_lists():
     assert len(lit) >= 8
     for scene in lit:
         assert np.array_equal(render(scene), render_by_fragments(scene)), scene.id
+
+
+@pytest.mark.parametrize("bands", [1, 3, 7])
+def test_lines_drawn_in_any_number_of_bands_are_the_same(bands, monkeypatch):
+    # draw_lines splits the rows among threads; wide and steep lines cross the band boundaries
+    from glconform.reference import kernels
+    monkeypatch.setattr(kernels, "threads", lambda: bands)
+    rng = np.random.default_rng(bands)
+    for k in range(12):
+        points = rng.integers(-8, 8 * 40, (8, 2)) / 8.0
+        scene = Scene(id="t/bands", width=40, height=40, projection=pixel_ortho(40, 40), line_width=(1.0, 4.0)[k % 2],
+                      draws=(Draw(mode="line_strip", positions=tuple((x, y, 0.0, 1.0) for x, y in points.tolist()),
+                                  colors=tuple(map(tuple, rng.uniform(0, 1, (8, 4)).tolist()))),))
+        assert np.array_equal(render(scene), render_by_fragments(scene)), k
