@@ -131,3 +131,15 @@ def test_lines_drawn_in_any_number_of_bands_are_the_same(bands, monkeypatch):
                       draws=(Draw(mode="line_strip", positions=tuple((x, y, 0.0, 1.0) for x, y in points.tolist()),
                                   colors=tuple(map(tuple, rng.uniform(0, 1, (8, 4)).tolist()))),))
         assert np.array_equal(render(scene), render_by_fragments(scene)), k
+
+
+def test_transform_in_blocks_gives_the_bits_of_one_product():
+    # geometry.transform splits large draws into blocks of rows (OpenBLAS would thread one product); every row
+    # keeps the bits the single product gives it, also with blocks not a multiple of the kernel's row tile
+    from glconform.reference.geometry import TRANSFORM_ROWS, transform
+    rng = np.random.default_rng(2)
+    for n in (TRANSFORM_ROWS + 1, 3 * TRANSFORM_ROWS - 5, 100003):
+        points = rng.normal(0, 1, (n, 4)) * rng.choice([1e-3, 1.0, 1e3], (n, 4))
+        matrix = rng.normal(0, 1, (4, 4))
+        matrix[0, 1] = matrix[2, 3] = 0.0
+        assert np.array_equal((points @ matrix.T).view(np.int64), transform(points, matrix).view(np.int64))

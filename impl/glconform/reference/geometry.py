@@ -69,6 +69,24 @@ def attribute_layout(scene: Scene) -> AttributeLayout:
     return AttributeLayout("colour", 8)
 
 
+# Rows per product in transform: OpenBLAS runs a product of at most 16384 x 4 x 4 on one thread (its threshold,
+# 65536 * GEMM_MULTITHREAD_THRESHOLD 4, in M * N * K); threading a larger one costs more than the product itself,
+# up to ~100x on a loaded machine
+TRANSFORM_ROWS = 1 << 14
+
+
+def transform(points: np.ndarray, matrix: np.ndarray) -> np.ndarray:
+    """(n, 4) points times a 4x4 matrix (points @ matrix.T), in row blocks of equal size, at most TRANSFORM_ROWS.
+    Each block is itself a matrix product of at least TRANSFORM_ROWS / 2 rows (never numpy's vector path), and
+    OpenBLAS computes each row of a product alone, so the blocks give every row the bits of the single product."""
+    n = len(points)
+    if n <= TRANSFORM_ROWS:
+        return points @ matrix.T
+    blocks = -(-n // TRANSFORM_ROWS)
+    bounds = np.arange(blocks + 1) * n // blocks
+    return np.concatenate([points[a:b] @ matrix.T for a, b in zip(bounds[:-1], bounds[1:])])
+
+
 def vertex_array(values, width: int) -> np.ndarray:
     """A Draw's tuple of vertex tuples (width floats each, as the Scene pads them) as an (N, width) float64 array.
     np.fromiter over the flattened tuples is ~3x faster than np.asarray, which must discover the nesting; the same
@@ -302,8 +320,8 @@ def window_primitives(scene: Scene, subpixel_bits: int = 8, reading: Reading = D
     order = 0
     for di, draw in enumerate(scene.draws):
         pos = vertex_array(draw.positions, 4)
-        eye = pos @ mv.T
-        clip = eye @ proj.T
+        eye = transform(pos, mv)
+        clip = transform(eye, proj)
         attrs = _vertex_attributes(scene, draw, eye, layout, reading)
         idx = _assemble(draw.mode, len(pos))
         if len(idx) == 0:
