@@ -10,7 +10,8 @@ import struct
 import numpy as np
 import pytest
 
-from glconform.backends.packed import ATTRIBUTES, PackedDraw, draw_arrays, pack_draws, vertex_array, write_payload
+from glconform.backends.packed import ATTRIBUTES, PackedDraw, draw_arrays, pack_draws, write_payload
+from glconform.scene.arrays import vertex_array
 from glconform.backends.worker import WorkerBackend, WorkerSpec, pack_scene, unpack_scene
 from glconform.scene import Draw, Scene
 from glconform.scene.fields import replace_checked_fields
@@ -78,12 +79,12 @@ def test_a_draws_arrays_are_made_once_shared_read_only_and_dropped_with_it():
     assert first[0].tolist() == [[0.5, 0.5, 0.0, 1.0], [6.25, 4.75, 0.0, 1.0]]
     with pytest.raises(ValueError, match="read-only"):
         first[1][0, 0] = 2.0
-    import glconform.backends.packed as packed
+    import glconform.scene.arrays as arrays
     key = id(draw)
-    assert key in packed._ARRAYS
+    assert key in arrays._ARRAYS
     del draw, first
     gc.collect()
-    assert key not in packed._ARRAYS  # the cache does not keep dead scenes' vertices
+    assert key not in arrays._ARRAYS  # the cache does not keep dead scenes' vertices
     packed_draw = PackedDraw("lines", np.zeros((2, 4)))
     assert draw_arrays(packed_draw)[0] is packed_draw.positions
 

@@ -1,26 +1,19 @@
-"""A Scene's vertex attributes as float64 arrays, made once per Draw and shared by everything that needs arrays.
+"""A Scene's draws packed for transport: the worker's shared block and the exec protocol's binary payload.
 
-A Draw is immutable once made (validated and normalized at construction), so the arrays are computed the first time
-anyone asks and cached for the Draw's lifetime: the GL renderers called in-process, the worker transport and the exec
-protocol's binary payload (version 3) all read the same read-only arrays, and a run that renders a scene with several
-backends converts its tuples once. float64 holds every Python float, so the numbers are exactly the Scene's.
-
-The packed layout (pack_draws) is one fact used twice: the worker's shared block and protocol 3's payload both hold,
-draw after draw, positions (N, 4), then colors (N, 4) and normals (N, 3) where the draw has them, contiguous and
+The arrays are each Draw's cached float64 arrays (scene.arrays), so the GL renderers called in-process, the worker
+transport and protocol 3 read the same numbers, converted once per Draw. The packed layout (pack_draws) is one fact
+used twice: the worker's shared block and protocol 3's payload both hold, draw after draw, positions (N, 4), then colors (N, 4) and normals (N, 3) where the draw has them, contiguous and
 without gaps; each draw's descriptor gives every attribute's byte offset.
 """
 
 from __future__ import annotations
 
-import itertools
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..scene.arrays import ATTRIBUTES, vertex_arrays
 from ..scene.model import LINE_MODES
-
-ATTRIBUTES = (("positions", 4), ("colors", 4), ("normals", 3))  # the order in every packed layout
 
 
 @dataclass(frozen=True)
@@ -37,40 +30,12 @@ class PackedDraw:
         return self.mode in LINE_MODES
 
 
-def vertex_array(values, width: int, dtype=np.float64) -> np.ndarray:
-    """A tuple of vertex tuples as an (N, width) array. np.fromiter over the flattened tuples is ~5x faster than
-    np.asarray, which must discover the nesting; arrays (and ragged input, which then raises) go to np.asarray."""
-    if isinstance(values, np.ndarray):
-        return np.ascontiguousarray(values, dtype=dtype)
-    try:
-        flat = np.fromiter(itertools.chain.from_iterable(values), dtype, count=len(values) * width)
-    except (ValueError, TypeError):
-        return np.asarray(values, dtype=dtype)
-    return flat.reshape(len(values), width)
-
-
-_ARRAYS: dict[int, tuple] = {}  # id(draw) -> its arrays; an entry leaves with its Draw (weakref.finalize)
-
-
 def draw_arrays(draw) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
-    """(positions, colors, normals) of a Draw or PackedDraw as read-only float64 arrays (colors, normals may be None).
-    A Draw's arrays are made on the first call and kept while the Draw lives; a PackedDraw's are its own."""
+    """(positions, colors, normals) of a Draw or PackedDraw as read-only float64 arrays (colors, normals may be None):
+    a Draw's cached arrays (scene.arrays), a PackedDraw's own."""
     if isinstance(draw, PackedDraw):
         return draw.positions, draw.colors, draw.normals
-    key = id(draw)
-    arrays = _ARRAYS.get(key)
-    if arrays is None:
-        arrays = tuple(None if values is None else _read_only(vertex_array(values, width))
-                       for values, width in ((getattr(draw, name), width) for name, width in ATTRIBUTES))
-        _ARRAYS[key] = arrays
-        # The callback runs before the Draw's memory (and so its id) can be reused.
-        weakref.finalize(draw, _ARRAYS.pop, key, None).atexit = False
-    return arrays
-
-
-def _read_only(array: np.ndarray) -> np.ndarray:
-    array.flags.writeable = False  # shared by every caller: nobody may change a Scene's numbers
-    return array
+    return vertex_arrays(draw)
 
 
 def pack_draws(draws) -> tuple[list, list[np.ndarray], int]:

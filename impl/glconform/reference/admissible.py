@@ -9,7 +9,8 @@ import dataclasses
 import numpy as np
 
 from ..scene import Scene
-from .geometry import transform, vertex_array
+from ..scene.arrays import vertex_arrays
+from .geometry import transform
 from .lighting import DEFAULT_READING, Reading, near_cone_vertices
 from .renderer import DEFAULT_SUBPIXEL_BITS, render
 
@@ -27,7 +28,7 @@ def scene_near_cone_vertices(scene: Scene, reading: Reading = DEFAULT_READING) -
     if not has_spot(scene):
         return {}
     mv = np.asarray(scene.modelview, dtype=np.float64)
-    eye = np.concatenate([transform(vertex_array(d.positions, 4), mv) for d in scene.draws])
+    eye = np.concatenate([transform(vertex_arrays(d)[0], mv) for d in scene.draws])
     return near_cone_vertices(scene.lighting, eye, reading)
 
 

@@ -7,13 +7,13 @@ differences, so it lives apart from the rasterizers.
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass, field
 from fractions import Fraction
 
 import numpy as np
 
 from ..scene import Draw, Scene
+from ..scene.arrays import vertex_arrays
 from .lighting import DEFAULT_READING, Reading, eye_normals, shade
 
 # Guard band: x and y are clipped at GUARD * w (4x the viewport), z at the near and far planes (GL 4.6 section 13.7).
@@ -87,24 +87,15 @@ def transform(points: np.ndarray, matrix: np.ndarray) -> np.ndarray:
     return np.concatenate([points[a:b] @ matrix.T for a, b in zip(bounds[:-1], bounds[1:])])
 
 
-def vertex_array(values, width: int) -> np.ndarray:
-    """A Draw's tuple of vertex tuples (width floats each, as the Scene pads them) as an (N, width) float64 array.
-    np.fromiter over the flattened tuples is ~3x faster than np.asarray, which must discover the nesting; the same
-    floats (float64 holds every Python float)."""
-    if isinstance(values, np.ndarray):
-        return np.asarray(values, np.float64).reshape(len(values), width)
-    flat = np.fromiter(itertools.chain.from_iterable(values), np.float64, count=len(values) * width)
-    return flat.reshape(len(values), width)
-
-
 def _vertex_attributes(scene: Scene, draw: Draw, eye: np.ndarray, layout: AttributeLayout,
                        reading: Reading = DEFAULT_READING) -> np.ndarray:
     n = len(draw.positions)
-    colors = vertex_array(draw.colors, 4) if draw.colors is not None else np.ones((n, 4))
+    _, colors, normals = vertex_arrays(draw)
+    colors = colors if colors is not None else np.ones((n, 4))
     if scene.lighting is None:
         c = np.clip(colors, 0.0, 1.0)  # GL 2.1 section 2.14.8: colours are clamped when lighting is off
         return np.concatenate([c, c], axis=1)
-    normals = vertex_array(draw.normals, 3) if draw.normals is not None else np.tile([0.0, 0.0, 1.0], (n, 1))
+    normals = normals if normals is not None else np.tile([0.0, 0.0, 1.0], (n, 1))
     mv = np.asarray(scene.modelview, dtype=np.float64)
     n_eye = eye_normals(scene.lighting, mv, normals)
     if layout.stage == "fragment":
@@ -319,7 +310,7 @@ def window_primitives(scene: Scene, subpixel_bits: int = 8, reading: Reading = D
     parts = {2: [], 3: []}
     order = 0
     for di, draw in enumerate(scene.draws):
-        pos = vertex_array(draw.positions, 4)
+        pos = vertex_arrays(draw)[0]
         eye = transform(pos, mv)
         clip = transform(eye, proj)
         attrs = _vertex_attributes(scene, draw, eye, layout, reading)
