@@ -55,8 +55,12 @@ def test_expectations_turn_known_failures_into_xfail(project):
     (project.path / "exp" / "bresenham.txt").write_text(
         "examples/unlit-triangle  # inclusive spans\nexamples/watertight-fan  # double hits on shared edges\n"
         "examples/line  # stale pattern: the line passes\n")
-    result = project.runpytest_subprocess(*_args(project, "--glconform-backend", "bresenham", "-p", "no:cacheprovider"))
+    result = project.runpytest_subprocess(*_args(project, "--glconform-backend", "bresenham", "-p", "no:cacheprovider",
+                                                 "-rx"))
     result.assert_outcomes(passed=len(EXAMPLES) - 4, xfailed=2, skipped=2)
+    # the xfail reason: the expectations file's reason, then the verdict
+    assert "test_scene[bresenham:examples/unlit-triangle] - known failure (inclusive spans): fail: " \
+        in result.stdout.str()
 
 
 def test_report_merged_across_xdist_workers_and_junit(project, tmp_path):

@@ -157,6 +157,28 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(pytest.mark.conformance)
 
 
+def _session_goldens(root: Path):
+    """A GoldenStore that reads each golden once per session: the backends of a scene share its few (bits, tie rule)
+    images, and the files do not change while the tests run (--glconform-update-references writes a scene's before
+    its first test reads them). A cached image is read-only, so nothing can change it for the next backend."""
+    from .run.golden import TIE_RULE, GoldenStore
+
+    class SessionGoldens(GoldenStore):
+        def __init__(self, root):
+            super().__init__(root)
+            self._loaded = {}
+
+        def load(self, scene, bits, tie_rule=TIE_RULE):
+            key = (scene.id, bits, tie_rule)
+            if key not in self._loaded:
+                image = super().load(scene, bits, tie_rule)  # checks the scene hash and the size once
+                image.flags.writeable = False
+                self._loaded[key] = image
+            return self._loaded[key]
+
+    return SessionGoldens(root)
+
+
 @dataclass
 class ConformanceSession:
     config: object
@@ -168,6 +190,25 @@ class ConformanceSession:
     results: list = field(default_factory=list)
     writer: object = None
     part: Path | None = None
+    store: object = None  # the golden store (None: the reference renders live)
+    hashes: dict = field(default_factory=dict)  # scene id -> content hash, computed once per session
+    updated: set = field(default_factory=set)  # scene ids whose goldens --glconform-update-references refreshed
+
+    def __post_init__(self):
+        if self.references is not None:
+            self.store = _session_goldens(self.references)
+
+    def scene_hash(self, scene) -> str:
+        if scene.id not in self.hashes:
+            from .scene import scene_hash
+            self.hashes[scene.id] = scene_hash(scene)
+        return self.hashes[scene.id]
+
+    def update_goldens(self, scene) -> None:
+        """--glconform-update-references: a scene's goldens are refreshed once, before its first test compares."""
+        if scene.id not in self.updated:
+            self.store.update([scene], "changed")
+            self.updated.add(scene.id)
 
     def backend(self, name: str):
         if name not in self.opened:
@@ -231,19 +272,22 @@ class ConformanceCase:
     def check(self):
         from .compare.verdict import ERROR, FAIL, SKIP
         from .run.expectations import EXPECTED_FAILURE
-        from .run.golden import GoldenStore
         from .run import evaluate
-        store = GoldenStore(self.session.references) if self.session.references is not None else None
-        if store is not None and _option(self.session.config, "update-references"):
-            store.update([self.scene], "changed")
-        opened = self.session.backend(self.backend_name)
-        result = evaluate(self.scene, opened, store, self.session.writer, self.session.tolerance)
-        self.session.record(result, self.scene)
+        session = self.session
+        if session.store is not None and _option(session.config, "update-references"):
+            session.update_goldens(self.scene)
+        opened = session.backend(self.backend_name)
+        result = evaluate(self.scene, opened, session.store, session.writer, session.tolerance,
+                          session.scene_hash(self.scene))
+        session.record(result, self.scene)
         if result.verdict == SKIP:
             pytest.skip(result.message)
         if result.verdict in (FAIL, ERROR):
             if result.expectation == EXPECTED_FAILURE:
-                pytest.xfail(f"known failure ({opened.expectations.reason(self.scene.id)}): {result.message}")
+                # the message says it all: without pytrace pytest does not format (and parse the source of) the
+                # traceback of every known failure
+                raise pytest.xfail.Exception(
+                    f"known failure ({opened.expectations.reason(self.scene.id)}): {result.message}", pytrace=False)
             pytest.fail(f"{self.backend_name} {self.scene.id}: {result.message}", pytrace=False)
         return result
 
