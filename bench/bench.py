@@ -99,15 +99,21 @@ def whole_run(repeat: int) -> None:
     row("glconform run", f"{best:.1f}", f"< {RUN_TARGET_S:g}", f"exit {code}")
 
 
+README_TESTS = ("-m", "pytest", "-n", "2", "tests", "--pyargs", "glconform.conformance")  # the README's command
+
+
 def readme_tests() -> None:
-    section("the README's test command, once (python3 -m pytest -n 2 tests conformance)")
+    """The README's test command exactly (after ./bootstrap.sh, which is not timed), with GLCONFORM_REQUIRE_GL=1 as
+    .ci/run sets it, so a missing GL library fails instead of skipping and shortening the run."""
+    command = "python " + " ".join(README_TESTS)
+    section(f"the README's test command, once ({command})")
     row("command", "wall s", "target", "exit")
     t = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-n", "2", "tests",
-                           "conformance"], cwd=ROOT, capture_output=True, text=True, env=clean_env())
+    proc = subprocess.run([sys.executable, *README_TESTS], cwd=ROOT, capture_output=True, text=True,
+                          env={**clean_env(), "GLCONFORM_REQUIRE_GL": "1"})
     wall = time.perf_counter() - t
     tail = proc.stdout.strip().splitlines()[-1] if proc.stdout.strip() else ""
-    row("pytest -n 2 tests conformance", f"{wall:.1f}", f"< {TESTS_TARGET_S:g}", f"exit {proc.returncode}")
+    row(command, f"{wall:.1f}", f"< {TESTS_TARGET_S:g}", f"exit {proc.returncode}")
     print(f"  {tail}")
 
 
