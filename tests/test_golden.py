@@ -14,18 +14,18 @@ from glconform.run import suite_scenes
 REFERENCES = default_references_dir()
 
 
-def test_every_suite_scene_has_fresh_goldens_reproduced_bit_for_bit():
+# one test per golden set, so that pytest -n runs the sets side by side
+@pytest.mark.parametrize("bits, rule", [(b, r) for b in GOLDEN_BITS for r in GOLDEN_TIE_RULES])
+def test_every_suite_scene_has_fresh_goldens_reproduced_bit_for_bit(bits, rule):
     store = GoldenStore(REFERENCES)
     scenes = suite_scenes()
     assert len(scenes) >= 600
     mismatched = []
-    for bits in GOLDEN_BITS:
-        for rule in GOLDEN_TIE_RULES:
-            for scene in scenes:
-                golden = store.load(scene, bits, rule)  # raises on missing, stale or unreadable
-                if not np.array_equal(golden, render(scene, bits, rule)):
-                    mismatched.append(f"{scene.id} @ {bits} bits, {rule}")
-    assert not mismatched, f"{len(mismatched)} goldens differ, e.g. {mismatched[:5]}"
+    for scene in scenes:
+        golden = store.load(scene, bits, rule)  # raises on missing, stale or unreadable
+        if not np.array_equal(golden, render(scene, bits, rule)):
+            mismatched.append(scene.id)
+    assert not mismatched, f"{len(mismatched)} goldens differ at {bits} bits, {rule}, e.g. {mismatched[:5]}"
 
 
 def test_manifest_lists_every_golden_with_its_hash():

@@ -196,10 +196,14 @@ def _pool_workers(proc: subprocess.Popen) -> list[int]:
 
 def test_kill_9_of_a_worker_then_sigint_then_resume(tmp_path):
     """One real run, two faults: kill -9 of one backend's worker costs that backend's scene in flight only; Ctrl-C
-    keeps every result so far, writes the report, says so on one line and exits 130; --resume finishes the run."""
+    keeps every result so far, writes the report, says so on one line and exits 130; --resume finishes the run.
+    A third of the lines (one shard) leaves 5x the results the faults need still to come, and the resume must keep
+    the shard."""
     from glconform.run import suite_scenes
-    n_lines = len(suite_scenes(["lines"]))
-    proc = _start_run(tmp_path, "--backend", "reference", "--backend", "dda", "--jobs", "2")
+    from glconform.run.shard import Shard
+    n_lines = len(Shard.parse("1/3").select(suite_scenes(["lines"])))
+    assert n_lines >= 150
+    proc = _start_run(tmp_path, "--backend", "reference", "--backend", "dda", "--jobs", "2", "--shard", "1/3")
     run_dir = tmp_path / "r"
     _wait_for_results(run_dir / RESULTS_LOG, 20, proc)
     workers = _pool_workers(proc)
