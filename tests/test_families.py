@@ -48,7 +48,9 @@ def test_at_least_600_scenes_with_unique_ids(scenes):
 
 
 def test_ids_and_contents_are_stable_across_calls_and_processes(scenes):
-    assert _digest(all_scenes()) == _digest(scenes)
+    # the generators themselves, called again (scenes_for keeps what they built the first time)
+    from glconform.scene.families import lighting, lines, triangles
+    assert _digest([s for family in (lines, triangles, lighting) for s in family.scenes()]) == _digest(scenes)
     # a fresh interpreter with another hash seed: no dependence on set or dict-of-object ordering
     code = ("import hashlib; from glconform.scene import scene_hash; from glconform.scene.families import "
             "all_scenes; print(hashlib.sha256('\\n'.join(f'{s.id} {scene_hash(s)}' for s in all_scenes())"

@@ -7,6 +7,8 @@ description and the parameters that produced it.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 from ..model import Scene
 from . import lighting, lines, triangles
 
@@ -18,12 +20,16 @@ def family_names() -> list[str]:
 
 
 def scenes_for(family: str) -> list[Scene]:
-    """The scenes of one family, in a stable order."""
-    try:
-        build = _FAMILIES[family]
-    except KeyError:
-        raise ValueError(f"unknown scene family {family!r}; allowed values: {', '.join(_FAMILIES)}") from None
-    return build()
+    """The scenes of one family, in a stable order (a new list; the scenes are immutable and built once)."""
+    if family not in _FAMILIES:
+        raise ValueError(f"unknown scene family {family!r}; allowed values: {', '.join(_FAMILIES)}")
+    return list(_built(family))
+
+
+@lru_cache(maxsize=None)
+def _built(family: str) -> tuple[Scene, ...]:
+    # the generators are deterministic and take up to half a second (lighting); a process asks many times
+    return tuple(_FAMILIES[family]())
 
 
 def all_scenes() -> list[Scene]:
