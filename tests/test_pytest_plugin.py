@@ -31,6 +31,15 @@ def project(pytester):
     return pytester
 
 
+# plugins the inner runs do not use, left out for their start-up time (hypothesis imports itself at the summary)
+UNUSED_PLUGINS = ("-p", "no:cacheprovider", "-p", "no:hypothesispytest")
+
+
+def _pytest(project, *args):
+    """pytest in a separate process, in the project's directory."""
+    return project.runpytest_subprocess(*UNUSED_PLUGINS, *args)
+
+
 def _args(project, *extra):
     from glconform.run.golden import default_references_dir
     return ["--glconform-references", str(default_references_dir()), "--glconform-expectations",
@@ -38,8 +47,8 @@ def _args(project, *extra):
 
 
 def test_outcomes_and_ids(project):
-    result = project.runpytest_subprocess(*_args(project, "--glconform-backend", "reference", "--glconform-backend", "bresenham",
-                                                 "-p", "no:cacheprovider", "-v"))
+    result = _pytest(project, *_args(project, "--glconform-backend", "reference", "--glconform-backend", "bresenham",
+                                     "-v"))
     n = len(EXAMPLES)
     result.assert_outcomes(passed=n + n - len(BRESENHAM_FAILS) - len(BRESENHAM_SKIPS),
                            failed=len(BRESENHAM_FAILS), skipped=len(BRESENHAM_SKIPS))
@@ -55,8 +64,7 @@ def test_expectations_turn_known_failures_into_xfail(project):
     (project.path / "exp" / "bresenham.txt").write_text(
         "examples/unlit-triangle  # inclusive spans\nexamples/watertight-fan  # double hits on shared edges\n"
         "examples/line  # stale pattern: the line passes\n")
-    result = project.runpytest_subprocess(*_args(project, "--glconform-backend", "bresenham", "-p", "no:cacheprovider",
-                                                 "-rx"))
+    result = _pytest(project, *_args(project, "--glconform-backend", "bresenham", "-rx"))
     result.assert_outcomes(passed=len(EXAMPLES) - 4, xfailed=2, skipped=2)
     # the xfail reason: the expectations file's reason, then the verdict
     assert "test_scene[bresenham:examples/unlit-triangle] - known failure (inclusive spans): fail: " \
@@ -66,9 +74,8 @@ def test_expectations_turn_known_failures_into_xfail(project):
 def test_report_merged_across_xdist_workers_and_junit(project, tmp_path):
     report = tmp_path / "report"
     junit = tmp_path / "junit.xml"
-    result = project.runpytest_subprocess(*_args(project, "--glconform-backend", "reference", "--glconform-backend", "bresenham",
-                                                 "--glconform-report", str(report), "-n", "2", f"--junitxml={junit}",
-                                                 "-p", "no:cacheprovider"))
+    result = _pytest(project, *_args(project, "--glconform-backend", "reference", "--glconform-backend", "bresenham",
+                                     "--glconform-report", str(report), "-n", "2", f"--junitxml={junit}"))
     result.assert_outcomes(passed=2 * len(EXAMPLES) - 4, failed=2, skipped=2)
     data = json.loads((report / "results.json").read_text())
     assert {(r["backend"], r["scene_id"]) for r in data["results"]} == \
@@ -82,16 +89,15 @@ def test_report_merged_across_xdist_workers_and_junit(project, tmp_path):
 
 def test_tolerance_override_is_recorded(project, tmp_path):
     report = tmp_path / "r"
-    result = project.runpytest_subprocess(*_args(project, "--glconform-backend", "reference", "--glconform-shading-lsb", "7",
-                                                 "--glconform-report", str(report), "-p", "no:cacheprovider"))
+    result = _pytest(project, *_args(project, "--glconform-backend", "reference", "--glconform-shading-lsb", "7",
+                                     "--glconform-report", str(report)))
     result.assert_outcomes(passed=len(EXAMPLES))
     data = json.loads((report / "results.json").read_text())
     assert {r["tolerance"]["shading_lsb"] for r in data["results"]} == {7}
 
 
 def test_update_expectations_writes_the_failures(project):
-    result = project.runpytest_subprocess(*_args(project, "--glconform-backend", "bresenham", "--glconform-update-expectations",
-                                                 "-p", "no:cacheprovider"))
+    result = _pytest(project, *_args(project, "--glconform-backend", "bresenham", "--glconform-update-expectations"))
     result.assert_outcomes(passed=len(EXAMPLES) - 4, failed=2, skipped=2)
     lines = [ln.split()[0] for ln in (project.path / "exp" / "bresenham.txt").read_text().splitlines()
              if ln and not ln.startswith("#")]
@@ -99,8 +105,7 @@ def test_update_expectations_writes_the_failures(project):
 
 
 def test_short_option_names_work_where_free(project):
-    result = project.runpytest_subprocess("--references", str(_args(project)[1]), "--backend", "reference",
-                                          "--family", "examples", "-p", "no:cacheprovider")
+    result = _pytest(project, "--references", str(_args(project)[1]), "--backend", "reference", "--family", "examples")
     result.assert_outcomes(passed=len(EXAMPLES))
 
 
@@ -114,26 +119,24 @@ def pytest_addoption(parser):
 def pytest_report_header(config):
     return "their backend: " + config.getoption("--backend")
 """)
-    result = project.runpytest_subprocess(*_args(project, "--glconform-backend", "reference", "--backend", "mine",
-                                                 "-p", "no:cacheprovider"))
+    result = _pytest(project, *_args(project, "--glconform-backend", "reference", "--backend", "mine"))
     result.assert_outcomes(passed=len(EXAMPLES))
     assert "their backend: mine" in result.stdout.str()
-    assert "--backend" in project.runpytest_subprocess("--help").stdout.str()
+    assert "--backend" in _pytest(project, "--help").stdout.str()
 
 
 def test_a_family_that_matches_nothing_is_a_usage_error(project):
-    result = project.runpytest_subprocess(*_args(project, "--glconform-family", "quads", "-p", "no:cacheprovider"))
+    result = _pytest(project, *_args(project, "--glconform-family", "quads"))
     assert result.ret == pytest.ExitCode.USAGE_ERROR
     assert "glconform: unknown family 'quads'; allowed values:" in result.stderr.str()
     # updating goldens where there is no store is as wrong
-    result = project.runpytest_subprocess("--glconform-update-references", "-p", "no:cacheprovider")
+    result = _pytest(project, "--glconform-update-references")
     assert result.ret == pytest.ExitCode.USAGE_ERROR and "no golden store" in result.stderr.str()
 
 
 def test_without_a_golden_store_the_reference_renders_live(project):
     # no [tool.glconform] above pytester's directory and no --glconform-references: rendered live, same verdicts
-    result = project.runpytest_subprocess("--glconform-backend", "reference", "--glconform-backend", "bresenham",
-                                          "-p", "no:cacheprovider")
+    result = _pytest(project, "--glconform-backend", "reference", "--glconform-backend", "bresenham")
     n = len(EXAMPLES)
     result.assert_outcomes(passed=2 * n - len(BRESENHAM_FAILS) - len(BRESENHAM_SKIPS), failed=len(BRESENHAM_FAILS),
                            skipped=len(BRESENHAM_SKIPS))
