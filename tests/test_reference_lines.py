@@ -5,6 +5,7 @@ arithmetic) with the perturbation -(eps, eps^2) taken as a concrete eps far belo
 from the reference's per-column evaluation.
 """
 
+import math
 from fractions import Fraction
 
 import numpy as np
@@ -57,11 +58,23 @@ def oracle(ax, ay, bx, by, xs=None, ys=None):
     def contains(p, cx, cy):
         return abs(p[0] - cx) + abs(p[1] - cy) < Fraction(1, 2)
 
+    def far(cx, cy):
+        # a diamond lies inside the disc of radius 1/2 about its centre: a segment farther than that (with a margin
+        # far above float rounding and the 2^-40 perturbation) cannot meet it, and the exact test is not needed;
+        # only for short segments, whose float arithmetic is far from overflow
+        if max(abs(ax), abs(ay), abs(bx), abs(by)) > 1e6:
+            return False
+        dx, dy = bx - ax, by - ay
+        t = min(1.0, max(0.0, ((cx - ax) * dx + (cy - ay) * dy) / (dx * dx + dy * dy))) if dx or dy else 0.0
+        return math.hypot(ax + t * dx - cx, ay + t * dy - cy) > 0.5 + 1e-6
+
     xs = xs if xs is not None else range(int(min(ax, bx)) - 2, int(max(ax, bx)) + 3)
     ys = ys if ys is not None else range(int(min(ay, by)) - 2, int(max(ay, by)) + 3)
     out = set()
     for x in xs:
         for y in ys:
+            if far(x + 0.5, y + 0.5):
+                continue
             c = (Fraction(2 * x + 1, 2), Fraction(2 * y + 1, 2))
             if meets(*c) and not contains(b, *c):
                 out.add((x, y))
