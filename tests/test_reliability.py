@@ -176,8 +176,10 @@ def test_default_run_ids_are_unique_within_one_second(tmp_path):
 def _start_run(tmp_path, *extra) -> subprocess.Popen:
     cmd = [sys.executable, "-m", "glconform.cli", "run", "--family", "lines", "--out", str(tmp_path),
            "--run-id", "r", "--expectations", str(tmp_path / "exp"), *extra]
+    # Ctrl-C's default action in the run even where these tests were started with SIGINT ignored (a background job
+    # of a shell without job control), which the run would inherit and never see the Ctrl-C
     return subprocess.Popen(cmd, cwd=ROOT, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
 def _wait_for_results(log: Path, count: int, proc: subprocess.Popen) -> None:
