@@ -176,8 +176,10 @@ def test_default_run_ids_are_unique_within_one_second(tmp_path):
 def _start_run(tmp_path, *extra) -> subprocess.Popen:
     cmd = [sys.executable, "-m", "glconform.cli", "run", "--family", "lines", "--out", str(tmp_path),
            "--run-id", "r", "--expectations", str(tmp_path / "exp"), *extra]
+    # Ctrl-C's default action in the run even where these tests were started with SIGINT ignored (a background job
+    # of a shell without job control), which the run would inherit and never see the Ctrl-C
     return subprocess.Popen(cmd, cwd=ROOT, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
 def _wait_for_results(log: Path, count: int, proc: subprocess.Popen) -> None:
@@ -196,10 +198,14 @@ def _pool_workers(proc: subprocess.Popen) -> list[int]:
 
 def test_kill_9_of_a_worker_then_sigint_then_resume(tmp_path):
     """One real run, two faults: kill -9 of one backend's worker costs that backend's scene in flight only; Ctrl-C
-    keeps every result so far, writes the report, says so on one line and exits 130; --resume finishes the run."""
+    keeps every result so far, writes the report, says so on one line and exits 130; --resume finishes the run.
+    A third of the lines (one shard) leaves 5x the results the faults need still to come, and the resume must keep
+    the shard."""
     from glconform.run import suite_scenes
-    n_lines = len(suite_scenes(["lines"]))
-    proc = _start_run(tmp_path, "--backend", "reference", "--backend", "dda", "--jobs", "2")
+    from glconform.run.shard import Shard
+    n_lines = len(Shard.parse("1/3").select(suite_scenes(["lines"])))
+    assert n_lines >= 150
+    proc = _start_run(tmp_path, "--backend", "reference", "--backend", "dda", "--jobs", "2", "--shard", "1/3")
     run_dir = tmp_path / "r"
     _wait_for_results(run_dir / RESULTS_LOG, 20, proc)
     workers = _pool_workers(proc)
