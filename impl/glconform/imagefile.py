@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import atomic_write_with
+from .atomic import AtomicBatch, atomic_write_with
 
 
 class ImageFileError(ValueError):
@@ -23,8 +23,10 @@ def _oiio():
     return oiio
 
 
-def write_image(path: str | Path, image: np.ndarray, metadata: dict[str, str] | None = None) -> None:
-    """Write a (H, W, C) uint8 array with lower-left origin as a lossless PNG; metadata become PNG text chunks."""
+def write_image(path: str | Path, image: np.ndarray, metadata: dict[str, str] | None = None,
+                batch: AtomicBatch | None = None) -> None:
+    """Write a (H, W, C) uint8 array with lower-left origin as a lossless PNG; metadata become PNG text chunks.
+    With a batch, the file is in place (and durable) when the batch commits."""
     oiio = _oiio()
     path = Path(path)
     image = np.ascontiguousarray(image[::-1])
@@ -36,7 +38,8 @@ def write_image(path: str | Path, image: np.ndarray, metadata: dict[str, str] | 
         spec.attribute(key, str(value))
     # written under a temporary name and renamed (glconform.atomic), so a reader (or a second writer of the same
     # file) never sees half, and a full disk never leaves an empty or truncated PNG in place
-    atomic_write_with(path, lambda tmp: _write_png(oiio, path, tmp, spec, image))
+    write = (batch.write_with if batch is not None else atomic_write_with)
+    write(path, lambda tmp: _write_png(oiio, path, tmp, spec, image))
 
 
 _PNG_END = b"\x00\x00\x00\x00IEND\xaeB`\x82"

@@ -1,15 +1,20 @@
 """Write a report: index.html (Jinja2, autoescaped), one compact JSON index for the page's list, and per result
 a small data file (details, packed pixels for the inspector and the loupe, the scene's geometry for the overlays;
 loaded only when the scene is opened) plus heat-map and category-overlay PNGs, each scene's JSON once, and a repro
-C program for the differing results of Mesa backends. Several runs: one page with a column per run and what changed
-between consecutive runs. Everything is static files that work from file:// with no network."""
+C program for the failing results of Mesa backends (for their other differing results, the `glconform repro`
+command that writes one). Several runs: one page with a column per run and what changed between consecutive runs.
+Everything is static files that work from file:// with no network.
+
+A report's files are written as one batch (glconform.atomic.AtomicBatch): all of them to temporary names, flushed
+together, then renamed into place with index.html last, then what an earlier build left that this one did not write
+is removed. A build that fails or is interrupted changes nothing: the previous report, if any, stays whole."""
 
 from __future__ import annotations
 
 import json
 import math
 import os
-import shutil
+import shlex
 from importlib import resources
 from pathlib import Path
 from urllib.parse import quote, urlencode
@@ -17,8 +22,8 @@ from urllib.parse import quote, urlencode
 import jinja2
 import numpy as np
 
-from ..atomic import atomic_write_bytes, atomic_write_text
-from ..compare.verdict import CATEGORIES, CATEGORY_INDEX, PASS
+from ..atomic import AtomicBatch
+from ..compare.verdict import CATEGORIES, CATEGORY_INDEX, FAIL, PASS
 from ..imagefile import ImageFileError, read_image, write_image
 from ..run.result import SceneResult
 from ..scene.io import scene_from_dict
@@ -77,40 +82,70 @@ def _environment() -> jinja2.Environment:
                               trim_blocks=True, lstrip_blocks=True)
 
 
-def _write(path: Path, data: str | bytes) -> None:
-    """Every file the report writes goes through here: atomic (temp file, fsync, rename), so a report that failed
-    midway leaves no half-written file."""
+def _write(batch: AtomicBatch, path: Path, data: str | bytes) -> None:
+    """Every file the report writes goes through its batch: atomic and durable when the batch commits, so a
+    report that failed midway leaves no half-written file."""
     if isinstance(data, str):
-        atomic_write_text(path, data)
+        batch.write_text(path, data)
     else:
-        atomic_write_bytes(path, data)
+        batch.write_bytes(path, data)
 
 
-def _copy_static(dest: Path) -> None:
-    dest.mkdir(parents=True, exist_ok=True)
+def _copy_static(dest: Path, batch: AtomicBatch) -> None:
     static = resources.files("glconform.report") / "static"
     for name in STATIC_FILES:
-        _write(dest / name, (static / name).read_bytes())
+        _write(batch, dest / name, (static / name).read_bytes())
 
 
-def _fresh_dir(path: Path) -> Path:
-    """Our own output folder, emptied so a rebuild leaves no stale scene files behind."""
-    if path.is_dir():
-        shutil.rmtree(path)
-    path.mkdir(parents=True)
-    return path
+def _publish(batch: AtomicBatch, files: Path) -> None:
+    """Commit the batch, then remove what an earlier build left in our own folder `files` that this one did not
+    write (another run's extra results, temporary files of a build that was killed)."""
+    keep = set(batch.commit())
+    for path in sorted(files.rglob("*"), reverse=True):  # files before the folders that hold them
+        if path.is_dir():
+            if not any(path.iterdir()):
+                path.rmdir()
+        elif path not in keep:
+            path.unlink()
 
 
-def _read(run: Run, r: SceneResult, kind: str, warnings: list[str]) -> np.ndarray | None:
-    rel = r.images.get(kind)
-    if not rel:
-        return None
-    try:
-        image, _ = read_image(run.run_dir / rel, channels=None if kind == "categories" else 4)
-    except ImageFileError as e:
-        warnings.append(f"{kind} image: {e}")
-        return None
-    return image[..., 0] if kind == "categories" else image
+class RunImages:
+    """The run's images as a report reads them: each file read and packed once while its scene is being
+    reported (every backend's result of a scene shares the reference image, and an identical result shares it as
+    its actual image). Results are reported scene by scene, so only one scene's images are held."""
+
+    def __init__(self, run: Run):
+        self.run, self.scene_id = run, None
+        self.images: dict[tuple[str, str], tuple[np.ndarray | None, str | None]] = {}
+        self.planes: dict[tuple[str, str], dict | None] = {}
+
+    def start_scene(self, scene_id: str) -> None:
+        if scene_id != self.scene_id:
+            self.scene_id, self.images, self.planes = scene_id, {}, {}
+
+    def read(self, r: SceneResult, kind: str, warnings: list[str]) -> np.ndarray | None:
+        rel = r.images.get(kind)
+        if not rel:
+            return None
+        key = (rel, "categories" if kind == "categories" else "rgba")
+        if key not in self.images:
+            try:
+                image, _ = read_image(self.run.run_dir / rel, channels=None if kind == "categories" else 4)
+                self.images[key] = (image[..., 0] if kind == "categories" else image), None
+            except ImageFileError as e:
+                self.images[key] = None, str(e)
+        image, error = self.images[key]
+        if error is not None:
+            warnings.append(f"{kind} image: {error}")
+        return image
+
+    def plane(self, r: SceneResult, kind: str, image: np.ndarray | None) -> dict | None:
+        key = (r.images.get(kind), kind == "categories")
+        if image is None:
+            return None
+        if key not in self.planes:
+            self.planes[key] = _plane(image)
+        return self.planes[key]
 
 
 def _plane(image: np.ndarray | None) -> dict | None:
@@ -119,25 +154,28 @@ def _plane(image: np.ndarray | None) -> dict | None:
     return {"width": int(image.shape[1]), "height": int(image.shape[0]), "data": pack_plane(image)}
 
 
-def scene_detail(run: Run, n: int, r: SceneResult, out_dir: Path, files: Path,
-                 scene_files: dict[str, str] | None = None) -> dict:
+def scene_detail(run: Run, n: int, r: SceneResult, out_dir: Path, files: Path, batch: AtomicBatch,
+                 run_images: RunImages, scene_files: dict[str, str] | None = None) -> dict:
     """Everything the scene panel shows for result n; writes its heat map and category overlay PNGs.
     scene_files: scene id -> URL of the scene's JSON, written once per scene and linked from every result of it
     (lit scenes carry thousands of vertices: embedding them per result would repeat them per backend)."""
     warnings: list[str] = []
-    expected = _read(run, r, "expected", warnings)
-    actual = _read(run, r, "actual", warnings)
-    categories = _read(run, r, "categories", warnings)
+    run_images.start_scene(r.scene_id)
+    expected = run_images.read(r, "expected", warnings)
+    actual = run_images.read(r, "actual", warnings)
+    categories = run_images.read(r, "categories", warnings)
     images: dict[str, str] = {}
     for kind, image in (("expected", expected), ("actual", actual)):
         if image is not None:
             images[kind] = url_to(run.run_dir / r.images[kind], out_dir)
     heat_max = None
     if expected is not None and actual is not None:
-        if expected.shape == actual.shape:
+        if r.images["expected"] == r.images["actual"]:
+            heat_max = 0  # the run wrote one file for both: identical pixels, no heat map
+        elif expected.shape == actual.shape:
             heat, heat_max = heat_map(difference_magnitude(expected, actual))
             if heat_max > 0:
-                write_image(files / "img" / f"{n}-heat.png", heat)
+                write_image(files / "img" / f"{n}-heat.png", heat, batch=batch)
                 images["heat"] = url_to(files / "img" / f"{n}-heat.png", out_dir)
         else:
             warnings.append(f"reference is {expected.shape[1]}x{expected.shape[0]}, actual is "
@@ -149,15 +187,16 @@ def scene_detail(run: Run, n: int, r: SceneResult, out_dir: Path, files: Path,
         map_counts = category_counts(categories)
         if map_counts:
             base = expected if expected is not None else actual
-            write_image(files / "img" / f"{n}-categories.png", category_overlay(categories, base))
+            write_image(files / "img" / f"{n}-categories.png", category_overlay(categories, base), batch=batch)
             images["categories"] = url_to(files / "img" / f"{n}-categories.png", out_dir)
     linked = scene_files is not None and r.scene_id in scene_files
     scene = run.scenes.get(r.scene_id) or {}
+    planes = {kind: run_images.plane(r, kind, image)
+              for kind, image in (("expected", expected), ("actual", actual), ("categories", categories))}
     return {"n": n, "result": r.to_dict(), "scene": None if linked else run.scenes.get(r.scene_id),
             "scene_file": scene_files.get(r.scene_id) if linked else None, "images": images,
             "heat_max": heat_max, "map_counts": map_counts, "warnings": warnings,
-            "description": scene.get("description", ""), "bits": subpixel_bits(run, r),
-            "planes": {"expected": _plane(expected), "actual": _plane(actual), "categories": _plane(categories)}}
+            "description": scene.get("description", ""), "bits": subpixel_bits(run, r), "planes": planes}
 
 
 def subpixel_bits(run: Run, r: SceneResult) -> dict:
@@ -173,9 +212,9 @@ class Extras:
     """The per-scene parts of a result's detail that need the scene itself: the geometry overlay (one per scene,
     reference bits and tie band) and the repro program (for results of Mesa backends that differ)."""
 
-    def __init__(self, run: Run, out_dir: Path, files: Path):
-        self.run, self.out_dir, self.files = run, out_dir, files
-        self.scenes: dict[str, object] = {}
+    def __init__(self, run: Run, out_dir: Path, files: Path, batch: AtomicBatch, scenes: dict | None = None):
+        self.run, self.out_dir, self.files, self.batch = run, out_dir, files, batch
+        self.scenes: dict[str, object] = dict(scenes or {})
         self.geometry: dict[tuple, str | None] = {}
 
     def scene(self, scene_id: str):
@@ -201,30 +240,37 @@ class Extras:
                 self.geometry[key] = None
             else:
                 path = self.files / "geometry" / f"{len(self.geometry)}.js"
-                path.parent.mkdir(exist_ok=True)
                 url = url_to(path, self.out_dir)
-                _write(path, f"glconform.registerGeometry({js_json(url)},"
-                             f"{js_json(scene_geometry(scene, bits or 8, band))});\n")
+                _write(self.batch, path, f"glconform.registerGeometry({js_json(url)},"
+                                         f"{js_json(scene_geometry(scene, bits or 8, band))});\n")
                 self.geometry[key] = url
         return self.geometry[key]
 
-    def repro(self, n: int, r: SceneResult) -> str | None:
+    def repro(self, n: int, r: SceneResult, scene_file: str | None) -> tuple[str | None, str | None]:
+        """(URL of the repro program, None) for a failing result of a Mesa backend; (None, the `glconform repro`
+        command that writes one, run in the report's folder) for its other results with differing pixels, which
+        are rarely reported upstream and would cost a program each; (None, None) otherwise."""
         scene = self.scene(r.scene_id)
         if scene is None or not r.counts:
-            return None
+            return None, None
         try:
             repro_target(r.backend)
         except ReproError:
-            return None
+            return None, None
         x, y = finding_pixel(r, scene)
+        if r.verdict != FAIL:
+            if scene_file is None:
+                return None, None
+            path = Path(os.path.relpath(self.files / "scenes", self.out_dir)) / Path(scene_file).name
+            return None, shlex.join(["glconform", "repro", path.as_posix(), "--backend", r.backend,
+                                     "--at", f"{x},{y}", "--out", "repro.c"])
         try:
             source = repro_program(scene, r.backend, x, y, note=r.message[:300])
         except ReproError:
-            return None
+            return None, None
         path = self.files / "repro" / f"{n}.c"
-        path.parent.mkdir(exist_ok=True)
-        _write(path, source)
-        return url_to(path, self.out_dir)
+        _write(self.batch, path, source)
+        return url_to(path, self.out_dir), None
 
 
 def finding_pixel(r: SceneResult, scene) -> tuple[int, int]:
@@ -248,44 +294,52 @@ def page_context(run: Run) -> dict:
             "rules": sorted({f.get("rule", "") for r in run.results for f in r.findings if f.get("rule")})}
 
 
-def build_report(run_dir: Path, out_dir: Path | None = None) -> Path:
+def build_report(run_dir: Path, out_dir: Path | None = None, scenes: dict | None = None) -> Path:
     """Build the HTML report of a run (a directory holding results.json, or that file); returns index.html.
-    The report goes into the run directory unless out_dir is given."""
+    The report goes into the run directory unless out_dir is given. scenes: the Scene objects the run's
+    results.json recorded, by id, when the caller has them (the run that just wrote it): they spare parsing the
+    recorded scenes again."""
     run = load_run(run_dir)
     out_dir = Path(out_dir) if out_dir is not None else run.run_dir
     out_dir.mkdir(parents=True, exist_ok=True)
-    files = _fresh_dir(out_dir / FILES_DIR)
-    (files / "data").mkdir()
-    (files / "img").mkdir()
-    _copy_static(files / "static")
-    (files / "scenes").mkdir()
+    files = out_dir / FILES_DIR
+    with AtomicBatch() as batch:  # a failure or Ctrl-C discards it: the previous report stays
+        _copy_static(files / "static", batch)
+        scene_files = _write_scenes(run, out_dir, files, batch)
+        extras = Extras(run, out_dir, files, batch, scenes)
+        run_images = RunImages(run)
+        # scene by scene (every backend's result of a scene together), so each image is read once
+        for n in sorted(range(len(run.results)), key=lambda k: run.results[k].scene_id):
+            r = run.results[n]
+            detail = scene_detail(run, n, r, out_dir, files, batch, run_images, scene_files)
+            detail["geometry_file"] = extras.overlay(r, detail["bits"]["reference"])
+            detail["repro"], detail["repro_command"] = extras.repro(n, r, scene_files.get(r.scene_id))
+            detail["backend_info"] = next((b for b in run.backends if b["name"] == r.backend), {"name": r.backend})
+            _write(batch, files / "data" / f"{n}.js", f"glconform.registerDetail({n},{js_json(detail)});\n")
+        index = report_index(run)
+        index["category_colours"] = {name: hex_colour(CATEGORY_COLOURS[name]) for name in CATEGORIES}
+        index["heat_gradient"] = heat_gradient()
+        index["heat_floor"] = HEAT_FLOOR
+        # pixels in these categories do not fail a scene: "next worst pixel" visits them after the failing ones
+        index["lenient_categories"] = [CATEGORY_INDEX["match"], CATEGORY_INDEX["diamond-exit: allowed"]]
+        _write(batch, files / "index.js", f"glconform.registerIndex({js_json(index)});\n")
+        page = out_dir / "index.html"
+        _write(batch, page, _environment().get_template("index.html").render(**page_context(run)))  # last
+        _publish(batch, files)
+    return page
+
+
+def _write_scenes(run: Run, out_dir: Path, files: Path, batch: AtomicBatch) -> dict[str, str]:
+    """Each scene's JSON (for people and tools: glconform repro takes it) and script (for the page: file://
+    cannot fetch) once; returns scene id -> the JSON's URL."""
     scene_files = {}
     for k, (scene_id, scene) in enumerate(sorted(run.scenes.items())):
-        # the JSON for people and tools (glconform repro takes it), the script for the page (file:// cannot fetch)
-        text = json.dumps(scene, separators=(",", ":"))
         path = files / "scenes" / f"{k}.json"
-        _write(path, text)
-        _write(files / "scenes" / f"{k}.js",
+        _write(batch, path, json.dumps(scene, separators=(",", ":")))
+        _write(batch, files / "scenes" / f"{k}.js",
                f"glconform.registerScene({js_json(url_to(path, out_dir))},{js_json(scene)});\n")
         scene_files[scene_id] = url_to(path, out_dir)
-    extras = Extras(run, out_dir, files)
-    for n, r in enumerate(run.results):
-        detail = scene_detail(run, n, r, out_dir, files, scene_files)
-        detail["geometry_file"] = extras.overlay(r, detail["bits"]["reference"])
-        detail["repro"] = extras.repro(n, r)
-        detail["backend_info"] = next((b for b in run.backends if b["name"] == r.backend), {"name": r.backend})
-        _write(files / "data" / f"{n}.js", f"glconform.registerDetail({n},{js_json(detail)});\n")
-    index = report_index(run)
-    index["category_colours"] = {name: hex_colour(CATEGORY_COLOURS[name]) for name in CATEGORIES}
-    index["heat_gradient"] = heat_gradient()
-    index["heat_floor"] = HEAT_FLOOR
-    # pixels in these categories do not fail a scene: "next worst pixel" visits them after the failing ones
-    index["lenient_categories"] = [CATEGORY_INDEX["match"], CATEGORY_INDEX["diamond-exit: allowed"]]
-    _write(files / "index.js", f"glconform.registerIndex({js_json(index)});\n")
-    html = _environment().get_template("index.html").render(**page_context(run))
-    page = out_dir / "index.html"
-    _write(page, html)
-    return page
+    return scene_files
 
 
 def run_label(k: int) -> str:
@@ -298,7 +352,7 @@ def _permalink(label: str, r: SceneResult) -> str:
 
 
 def _change_row(c: ch.Change, labels: tuple[str, str], runs: tuple[Run, Run], out_dir: Path, files: Path,
-                mask_name: str) -> dict:
+                mask_name: str, batch: AtomicBatch) -> dict:
     a, b = c.a, c.b
     row = {"kind": c.kind, "id": c.scene_id, "backend": c.backend, "family": c.family,
            "a": a.verdict if a else "", "b": b.verdict if b else "",
@@ -319,7 +373,7 @@ def _change_row(c: ch.Change, labels: tuple[str, str], runs: tuple[Run, Run], ou
     if c.image is not None and c.image.mask is not None:
         painted = category_overlay(c.image.mask.astype(np.uint8), c.image.base)
         painted[c.image.mask, :3] = CHANGE_COLOUR
-        write_image(files / mask_name, painted)
+        write_image(files / mask_name, painted, batch=batch)
         row["mask"] = url_to(files / mask_name, out_dir)
     return row
 
@@ -365,27 +419,29 @@ def build_history(run_dirs: list[Path], out_dir: Path) -> Path:
     labels = [run_label(k) for k in range(len(runs))]
     for label, d in zip(labels, run_dirs):
         build_report(results_path(d), out_dir / label)
-    files = _fresh_dir(out_dir / FILES_DIR)
-    _copy_static(files / "static")
-    steps, pairs = [], []
-    for k in range(1, len(runs)):
-        found, counts = ch.compare_runs(runs[k - 1], runs[k])
-        steps.append(found)
-        listed = [c for c in found if c.kind in ch.LISTED_KINDS]
-        rows = [_change_row(c, (labels[k - 1], labels[k]), (runs[k - 1], runs[k]), out_dir, files,
-                            f"{k}-{j}-change.png") for j, c in enumerate(listed)]
-        _write(files / f"changes-{k}.js", f"glconform.registerChanges({k},{js_json(rows)});\n")
-        pairs.append({"k": k, "a": labels[k - 1], "b": labels[k], "counts": counts,
-                      "by_backend": ch.changes_by_backend(found),
-                      "backends": ch.backend_changes(runs[k - 1], runs[k]),
-                      "scene_changes": sum(c.scene_changed for c in found)})
-    html = _environment().get_template("compare.html").render(
-        runs=[{"label": label, "id": r.run_id, "created": r.created, "dir": str(r.run_dir), "count": len(r.results)}
-              for label, r in zip(labels, runs)],
-        pairs=pairs, kinds=ch.CHANGE_KINDS, listed=ch.LISTED_KINDS, matrix=_history_matrix(runs, steps),
-        verdict_keys=[(key, verdict) for verdict, key in VERDICT_KEYS.items()], files=FILES_DIR)
-    page = out_dir / "index.html"
-    _write(page, html)
+    files = out_dir / FILES_DIR
+    with AtomicBatch() as batch:  # a failure or Ctrl-C discards it: the previous report stays
+        _copy_static(files / "static", batch)
+        steps, pairs = [], []
+        for k in range(1, len(runs)):
+            found, counts = ch.compare_runs(runs[k - 1], runs[k])
+            steps.append(found)
+            listed = [c for c in found if c.kind in ch.LISTED_KINDS]
+            rows = [_change_row(c, (labels[k - 1], labels[k]), (runs[k - 1], runs[k]), out_dir, files,
+                                f"{k}-{j}-change.png", batch) for j, c in enumerate(listed)]
+            _write(batch, files / f"changes-{k}.js", f"glconform.registerChanges({k},{js_json(rows)});\n")
+            pairs.append({"k": k, "a": labels[k - 1], "b": labels[k], "counts": counts,
+                          "by_backend": ch.changes_by_backend(found),
+                          "backends": ch.backend_changes(runs[k - 1], runs[k]),
+                          "scene_changes": sum(c.scene_changed for c in found)})
+        html = _environment().get_template("compare.html").render(
+            runs=[{"label": label, "id": r.run_id, "created": r.created, "dir": str(r.run_dir),
+                   "count": len(r.results)} for label, r in zip(labels, runs)],
+            pairs=pairs, kinds=ch.CHANGE_KINDS, listed=ch.LISTED_KINDS, matrix=_history_matrix(runs, steps),
+            verdict_keys=[(key, verdict) for verdict, key in VERDICT_KEYS.items()], files=FILES_DIR)
+        page = out_dir / "index.html"
+        _write(batch, page, html)
+        _publish(batch, files)
     return page
 
 

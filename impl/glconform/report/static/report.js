@@ -627,6 +627,8 @@
       d.repro ? el('a', { id: 'export-repro', href: d.repro, download: 'repro.c',
                           title: 'a standalone C program that draws this scene with GL and prints the pixels ' +
                                  'around the finding' }, 'export repro (C)') :
+        d.repro_command ? el('span', { id: 'repro-command' }, 'repro program (C), in the report\'s folder: ',
+                             el('code', { text: d.repro_command })) :
         el('span', { cls: 'hint', id: 'no-repro', text: 'repro programs: Mesa OSMesa and EGL backends' }),
       el('textarea', { id: 'copy-text', readonly: 'readonly', rows: '8', hidden: 'hidden',
                        'aria-label': 'the copied text' }));
