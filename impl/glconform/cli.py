@@ -162,19 +162,20 @@ def _cmd_run(args) -> int:
     references = Path(settings.references) if settings.references else None
     done = sum(len(v) for v in ResultLog(run_dir).read().results.values()) if args.resume else 0
     progress = Progress(len(scenes) * len(names) - done)
+    by_id = {s.id: s for s in scenes}
     try:
         summary = run_suite(scenes, names, run_dir, references, Path(settings.expectations),
                             settings.tolerance, progress.step, jobs=args.jobs, timeout=settings.timeout,
                             resume=bool(args.resume))
     except RunInterrupted as e:
         from .report import build_report
-        index = build_report(run_dir)
+        index = build_report(run_dir, scenes=by_id)
         print(("\n" if progress.tty else "") +
               f"glconform: interrupted: {len(e.summary.results)} of {len(scenes) * len(names)} results kept in "
               f"{run_dir} (report {index}); finish it with: glconform run --resume {run_dir}", file=sys.stderr)
         return 130
     from .report import build_report
-    index = build_report(run_dir)
+    index = build_report(run_dir, scenes=by_id)  # the scenes results.json was just written from
     lines = [f"shard {shard}: {len(scenes)} scene(s); merge the shards with: glconform merge OUT RUN..."] \
         if shard is not None else []
     lines.append("references: " + (f"golden images from {references}" if references else "rendered live"))

@@ -52,8 +52,9 @@ def golden_path(root: Path, scene_id: str, bits: int, tie_rule: str = TIE_RULE) 
 class GoldenStore:
     root: Path
 
-    def load(self, scene: Scene, bits: int, tie_rule: str = TIE_RULE) -> np.ndarray:
-        """The golden image of a scene, checked against the scene's current hash."""
+    def load(self, scene: Scene, bits: int, tie_rule: str = TIE_RULE, content_hash: str | None = None) -> np.ndarray:
+        """The golden image of a scene, checked against the scene's current hash (content_hash: scene_hash(scene)
+        when the caller has it already)."""
         path = golden_path(self.root, scene.id, bits, tie_rule)
         if not path.is_file():
             raise GoldenError(f"{path}: golden reference missing for {scene.id} ({bits} subpixel bits, {tie_rule}); "
@@ -62,7 +63,7 @@ class GoldenStore:
             image, meta = read_image(path)
         except ImageFileError as e:
             raise GoldenError(f"{e}; regenerate it with: glconform references update --changed") from None
-        want = scene_hash(scene)
+        want = content_hash or scene_hash(scene)
         got = meta.get("glconform:scene_hash", "")
         if got != want:
             raise GoldenError(f"{path}: stale golden reference for {scene.id}: made for scene hash {got or '(none)'}, "
@@ -145,11 +146,12 @@ class GoldenStore:
 
 
 def expected_image(scene: Scene, bits: int, store: GoldenStore | None, tie_rule: str = TIE_RULE,
-                   reading: Reading = DEFAULT_READING) -> np.ndarray:
+                   reading: Reading = DEFAULT_READING, content_hash: str | None = None) -> np.ndarray:
     """The reference image for a backend snapping to `bits` with `tie_rule` and lighting `reading`: the golden when
-    that set exists (goldens hold the default reading), else rendered now."""
+    that set exists (goldens hold the default reading), else rendered now. content_hash: scene_hash(scene), when
+    the caller has it."""
     if reading_matters(scene.lighting, reading):
         return render(scene, bits, tie_rule, reading)
     if store is not None and bits in GOLDEN_BITS and tie_rule in GOLDEN_TIE_RULES:
-        return store.load(scene, bits, tie_rule)
+        return store.load(scene, bits, tie_rule, content_hash)
     return render(scene, bits, tie_rule)

@@ -103,11 +103,31 @@ def probe_batches(scene: Scene, v: VertexInputs) -> list[ProbeBatch]:
     return out
 
 
-def probe_colours(backend, scene: Scene, name: str = "backend") -> tuple[VertexInputs, np.ndarray]:
-    """Render the probe on the backend: the vertices read and their lit RGBA8 colour as the backend computes it."""
+_PROBES: dict[tuple[str, str], tuple[VertexInputs, list[ProbeBatch]]] = {}
+MAX_KEPT = 1024  # scenes whose probes a process keeps (a default run has about a hundred lit ones)
+
+
+def scene_probes(scene: Scene, content_hash: str | None = None) -> tuple[VertexInputs, list[ProbeBatch]]:
+    """A lit scene's vertices and probe renders. They depend on the scene alone, so with its content hash
+    (scene_hash) they are worked out once per process and reused for every backend checked there."""
+    key = (scene.id, content_hash) if content_hash else None
+    if key is not None and key in _PROBES:
+        return _PROBES[key]
     v = scene_vertices(scene)
+    found = (v, probe_batches(scene, v))
+    if key is not None:
+        if len(_PROBES) >= MAX_KEPT:
+            del _PROBES[next(iter(_PROBES))]  # the oldest
+        _PROBES[key] = found
+    return found
+
+
+def probe_colours(backend, scene: Scene, name: str = "backend",
+                  content_hash: str | None = None) -> tuple[VertexInputs, np.ndarray]:
+    """Render the probe on the backend: the vertices read and their lit RGBA8 colour as the backend computes it."""
+    v, batches = scene_probes(scene, content_hash)
     read, colours = [], []
-    for batch in probe_batches(scene, v):
+    for batch in batches:
         image = check_image(backend.render(batch.scene), batch.scene, name)
         read.append(batch.vertex)
         colours.append(image[batch.sample[:, 1], batch.sample[:, 0]].astype(np.int64))
@@ -123,14 +143,14 @@ def probes_lighting(scene: Scene) -> bool:
 
 
 def judge_lighting(scene: Scene, backend, verdict: Verdict, name: str = "backend",
-                   reading: Reading = DEFAULT_READING, alpha_bits: int = 8) -> Verdict:
+                   reading: Reading = DEFAULT_READING, alpha_bits: int = 8, content_hash: str | None = None) -> Verdict:
     """The verdict with the lighting equation judged per vertex on the backend (unchanged for unlit scenes);
     reading: the backend's reading of the lighting equation where GL 2.1 admits two (its value is admissible);
-    alpha_bits: the backend's destination alpha (0: alpha is not judged)."""
+    alpha_bits: the backend's destination alpha (0: alpha is not judged); content_hash: see scene_probes."""
     if not probes_lighting(scene) or backend is None:
         return verdict
     try:
-        v, colours = probe_colours(backend, scene, name)
+        v, colours = probe_colours(backend, scene, name, content_hash)
     except Exception as e:  # a backend that cannot draw the probe: the image's verdict stands, and says so
         return lighting_verdict(verdict, LightingJudgement(0, 0, error=f"{type(e).__name__}: {e}"))
     if not len(colours):

@@ -20,7 +20,7 @@ from typing import Callable, Iterable
 
 import numpy as np
 
-from ..atomic import atomic_write_text
+from ..atomic import AtomicBatch, atomic_write_text
 from ..backends.base import Backend, BackendError, BackendInfo, Unsupported, check_image, missing_features
 from ..compare import Comparison, compare, default_tolerance
 from ..compare.verdict import ERROR, FAIL, PASS, PASS_ALLOWED, SKIP, Tolerance
@@ -125,23 +125,35 @@ def default_backend_names() -> list[str]:
 
 class RunWriter:
     """Writes one run directory: images/ (the reference images once per scene, subpixel bits and tie rule; each
-    backend's image, and where they differ the difference and category maps) and results.json."""
+    backend's image, and where they differ the difference and category maps) and results.json.
+
+    A reference image is named by its pixels' digest (images/expected/<key>/<scene>-<digest>.png): the first
+    process to need it writes it and every other backend drawn against the same image, in any worker, links to
+    that file; a resumed or forced run can never pick up a different image under the same name. A result's images
+    are written as one batch (glconform.atomic.AtomicBatch) and are in place before its result is logged."""
 
     def __init__(self, run_dir: Path):
         self.run_dir = Path(run_dir)
         self.run_dir.mkdir(parents=True, exist_ok=True)
-        self._expected_written: set[tuple[str, str]] = set()
+        self._expected_written: set[Path] = set()
 
     def write_images(self, result: SceneResult, scene: Scene, bits: int, tie_rule: str, expected: np.ndarray | None,
                      actual: np.ndarray | None, categories: np.ndarray | None) -> None:
+        with AtomicBatch() as batch:
+            self._write_images(batch, result, scene, bits, tie_rule, expected, actual, categories)
+
+    def _write_images(self, batch: AtomicBatch, result: SceneResult, scene: Scene, bits: int, tie_rule: str,
+                      expected: np.ndarray | None, actual: np.ndarray | None, categories: np.ndarray | None) -> None:
         base = Path("images")
         scene_dir = safe_name(scene.id)
         if expected is not None:
-            key = golden_key(bits, tie_rule)
-            rel = base / "expected" / key / f"{scene_dir}.png"
-            if (scene.id, key) not in self._expected_written:
-                write_image(contained(self.run_dir, rel), expected)
-                self._expected_written.add((scene.id, key))
+            digest = hashlib.sha1(expected.tobytes()).hexdigest()[:16]
+            rel = base / "expected" / golden_key(bits, tie_rule) / f"{scene_dir}-{digest}.png"
+            if rel not in self._expected_written:
+                path = contained(self.run_dir, rel)
+                if not path.is_file():  # written by this process, another worker or the run this one resumes
+                    write_image(path, expected, batch=batch)
+                self._expected_written.add(rel)
             result.images["expected"] = str(rel)
         if actual is None:
             return
@@ -150,13 +162,14 @@ class RunWriter:
         if expected is not None and np.array_equal(expected, actual):
             result.images["actual"] = result.images["expected"]  # identical: one file serves both
             return
-        write_image(contained(self.run_dir, folder / "actual.png"), actual)
+        out = contained(self.run_dir, folder)
+        write_image(out / "actual.png", actual, batch=batch)
         result.images["actual"] = str(folder / "actual.png")
         if expected is not None and categories is not None and result.verdict != PASS \
                 and expected.shape == actual.shape:
             diff = np.abs(expected.astype(np.int16) - actual.astype(np.int16)).max(axis=2).astype(np.uint8)
-            write_image(contained(self.run_dir, folder / "difference.png"), diff)
-            write_image(contained(self.run_dir, folder / "categories.png"), categories.astype(np.uint8))
+            write_image(out / "difference.png", diff, batch=batch)
+            write_image(out / "categories.png", categories.astype(np.uint8), batch=batch)
             result.images["difference"] = str(folder / "difference.png")
             result.images["categories"] = str(folder / "categories.png")
 
@@ -172,16 +185,18 @@ class RunWriter:
 
 
 def judge_scene(scene: Scene, opened: OpenedBackend, expected: np.ndarray, actual: np.ndarray, tolerance: Tolerance,
-                bits: int, backend_bits: int) -> Comparison:
+                bits: int, backend_bits: int, content_hash: str | None = None) -> Comparison:
     """A backend's image of a scene judged as a run judges it: the comparator against the reference drawn by the
     backend's conventions (bits: the reference's subpixel bits, backend_bits: the backend's as judged), then the
     renderings GL also admits where vertices lie within float32 rounding of a spot cone (run.admissible), then the
-    lighting equation per vertex (run.lighting_probe). `glconform compare` and runs share it."""
+    lighting equation per vertex (run.lighting_probe; content_hash: the scene's, to reuse its probe scenes).
+    `glconform compare` and runs share it."""
     alpha_bits = opened.info.alpha_bits
     comparison = compare(scene, expected, actual, tolerance, backend_bits, bits, alpha_bits=alpha_bits)
     comparison = judge_admissible(scene, expected, actual, tolerance, bits, opened.tie_rule, opened.reading,
                                   comparison, alpha_bits=alpha_bits, backend_bits=backend_bits)
-    v = judge_lighting(scene, opened.backend, comparison.verdict, opened.name, opened.reading, alpha_bits)
+    v = judge_lighting(scene, opened.backend, comparison.verdict, opened.name, opened.reading, alpha_bits,
+                       content_hash)
     if v.verdict == FAIL and scene.lighting is not None and opened.reading_neither:
         v = dataclasses.replace(v, message=f"{v.message} ({opened.name} follows neither reading of "
                                            f"{' and '.join(opened.reading_neither)}; judged against the default)")
@@ -207,7 +222,7 @@ def evaluate(scene: Scene, opened: OpenedBackend, store: GoldenStore | None, wri
             result.message = f"skip: {opened.name} lacks {', '.join(missing)}"
         else:
             bits, backend_bits = judged_bits(opened.subpixel, reference_bits(opened.info))
-            expected = expected_image(scene, bits, store, opened.tie_rule, opened.reading)
+            expected = expected_image(scene, bits, store, opened.tie_rule, opened.reading, result.scene_hash)
             result.tie_rule = opened.tie_rule
             try:
                 actual = check_image(opened.backend.render(scene), scene, opened.name)
@@ -220,7 +235,8 @@ def evaluate(scene: Scene, opened: OpenedBackend, store: GoldenStore | None, wri
                 result.message = f"error: {type(e).__name__}: {e}"
                 result.error = result.message
             else:
-                comparison = judge_scene(scene, opened, expected, actual, tolerance, bits, backend_bits)
+                comparison = judge_scene(scene, opened, expected, actual, tolerance, bits, backend_bits,
+                                         result.scene_hash)
                 v = comparison.verdict
                 categories = comparison.category_map
                 result.verdict, result.message = v.verdict, v.message
