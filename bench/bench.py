@@ -88,15 +88,30 @@ def targets(gl, bits: int, repeat: int) -> None:
 
 def whole_run(repeat: int) -> None:
     section(f"whole default run (glconform run), best of {repeat}")
-    row("command", "wall s", "target", "exit")
-    best, code = float("inf"), None
-    for _ in range(repeat):
-        with tempfile.TemporaryDirectory() as out:
-            t = time.perf_counter()
-            proc = subprocess.run([sys.executable, "-m", "glconform", "run", "--out", out, "--run-id", "bench"],
-                                  capture_output=True, text=True, env=clean_env())
-            best, code = min(best, time.perf_counter() - t), proc.returncode
-    row("glconform run", f"{best:.1f}", f"< {RUN_TARGET_S:g}", f"exit {code}")
+    row("command", "wall s", "start s", "scenes s", "report s", "target", "exit")
+    runs = [_timed_run() for _ in range(repeat)]
+    best = min(runs)
+    row("glconform run", *(f"{t:.1f}" for t in best[:4]), f"< {RUN_TARGET_S:g}", f"exit {best[4]}")
+    print("  start: imports and scene generation; scenes: every scene on every backend (the run's progress "
+          "clock); report: results.json and the HTML report")
+
+
+def _timed_run() -> tuple[float, float, float, float, int]:
+    """One `glconform run` in a fresh directory: (total, start, scenes, report, exit code), split where its
+    progress lines (stderr, one per 10 %) say the scene phase ended and how long it took."""
+    import re
+    with tempfile.TemporaryDirectory() as out:
+        t0 = time.perf_counter()
+        proc = subprocess.Popen([sys.executable, "-m", "glconform", "run", "--out", out, "--run-id", "bench"],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=clean_env())
+        scenes_end, scenes = t0, 0.0
+        for line in proc.stderr:
+            m = re.fullmatch(r"(\d+)/(\d+) \(([\d.]+) s\)\n?", line)
+            if m and m.group(1) == m.group(2):
+                scenes_end, scenes = time.perf_counter(), float(m.group(3))
+        code = proc.wait()
+        total = time.perf_counter() - t0
+    return total, scenes_end - t0 - scenes, scenes, total - (scenes_end - t0), code
 
 
 def readme_tests() -> None:

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from glconform.atomic import atomic_write_text
+from glconform.atomic import AtomicBatch, atomic_write_text
 from glconform.cli import main
 from glconform.imagefile import read_image, write_image
 from glconform.run.golden import GoldenStore, golden_path
@@ -139,6 +139,78 @@ def test_a_failed_fsync_or_close_is_an_error_and_removes_the_temporary_file(tmp_
     with pytest.raises(OSError, match=f"cannot write {target}: Input/output error"):
         atomic_write_text(target, "new")
     assert target.read_text() == "old" and [p.name for p in tmp_path.iterdir()] == ["manifest.json"]
+
+
+def test_a_batch_changes_nothing_before_it_commits_then_everything(tmp_path):
+    old = tmp_path / "a" / "old.txt"
+    old.parent.mkdir()
+    old.write_text("old")
+    batch = AtomicBatch()
+    batch.write_text(old, "new")
+    batch.write_bytes(tmp_path / "b" / "c.bin", b"\x00\x01")
+    write_image(tmp_path / "b" / "d.png", np.full((3, 2, 4), 7, np.uint8), batch=batch)
+    assert old.read_text() == "old" and not (tmp_path / "b" / "c.bin").exists()
+    assert not (tmp_path / "b" / "d.png").exists()
+    written = batch.commit()
+    assert written == [old, tmp_path / "b" / "c.bin", tmp_path / "b" / "d.png"] and len(batch) == 0
+    assert old.read_text() == "new" and (tmp_path / "b" / "c.bin").read_bytes() == b"\x00\x01"
+    assert np.array_equal(read_image(tmp_path / "b" / "d.png")[0], np.full((3, 2, 4), 7, np.uint8))
+    assert sorted(p.name for p in tmp_path.rglob("*") if p.is_file()) == ["c.bin", "d.png", "old.txt"]
+
+
+def test_a_batch_fsyncs_each_file_and_each_directory_once(tmp_path, monkeypatch):
+    """The batched flush is still every file's own fsync (before its rename), plus one per directory, not one per
+    file; the real fsync runs, its calls are only recorded (by path, from /proc/self/fd)."""
+    synced = []
+    real = os.fsync
+
+    def recording(fd):
+        synced.append(os.readlink(f"/proc/self/fd/{fd}"))
+        real(fd)
+    monkeypatch.setattr(os, "fsync", recording)
+    with AtomicBatch() as batch:
+        for k in range(40):
+            batch.write_text(tmp_path / f"d{k % 4}" / f"{k}.js", f"x{k}")
+    files = [p for p in synced if p.endswith(".tmp")]
+    dirs = [p for p in synced if not p.endswith(".tmp")]
+    assert len(files) == len(set(files)) == 40  # the temporary names: each fsync'd before it was renamed
+    assert sorted(dirs) == sorted(str(tmp_path / f"d{k}") for k in range(4))
+
+
+def test_an_interrupted_batch_leaves_no_file_and_no_temporary_file(tmp_path):
+    keep = tmp_path / "keep.txt"
+    keep.write_text("before")
+    with pytest.raises(KeyboardInterrupt):
+        with AtomicBatch() as batch:
+            batch.write_text(keep, "after")
+            batch.write_text(tmp_path / "sub" / "new.txt", "new")
+            raise KeyboardInterrupt
+    assert keep.read_text() == "before"
+    assert sorted(p.name for p in tmp_path.rglob("*") if p.is_file()) == ["keep.txt"]
+
+
+def test_a_batch_on_a_full_disk_names_the_file_and_leaves_nothing(full_fs):
+    rng = np.random.default_rng(2)
+    with pytest.raises(OSError, match=r"big\.png: cannot write"):
+        with AtomicBatch() as batch:
+            batch.write_text(full_fs / "small.txt", "fits")
+            write_image(full_fs / "big.png", rng.integers(0, 255, (64, 64, 4), dtype=np.uint8), batch=batch)
+    assert sorted(p.name for p in full_fs.iterdir()) == ["filler"]  # not even the file that fitted
+
+
+def test_a_failed_fsync_in_a_batch_changes_no_destination(tmp_path, monkeypatch):
+    (tmp_path / "a.txt").write_text("old")
+
+    def failing_fsync(fd):
+        raise OSError(5, "Input/output error")
+    batch = AtomicBatch()
+    batch.write_text(tmp_path / "a.txt", "new")
+    batch.write_text(tmp_path / "b.txt", "new")
+    monkeypatch.setattr(os, "fsync", failing_fsync)
+    with pytest.raises(OSError, match=r"cannot write .*[ab]\.txt: Input/output error"):
+        batch.commit()
+    assert (tmp_path / "a.txt").read_text() == "old" and not (tmp_path / "b.txt").exists()
+    assert [p.name for p in tmp_path.iterdir()] == ["a.txt"]
 
 
 def test_a_run_on_a_full_disk_is_one_line(full_fs, capsys):

@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import re
 from pathlib import Path
+from urllib.parse import unquote
 
 import numpy as np
 import pytest
@@ -311,6 +312,56 @@ def test_rebuild_removes_stale_scene_files(run_dir):
     stale.write_text("x")
     build_report(run_dir)
     assert not stale.exists()
+
+
+def _report_files(run_dir: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(run_dir)): p.read_bytes() for p in sorted(run_dir.rglob("*"))
+            if p.is_file() and (p.name == "index.html" or "_report" in p.parts)}
+
+
+def test_an_interrupted_rebuild_leaves_the_previous_report_whole(run_dir, monkeypatch):
+    """Ctrl-C in the middle of a rebuild (here: while the fourth result's detail is made): every file of the
+    previous report is as it was, and no new or temporary file is left anywhere in the report."""
+    import glconform.report.build as build
+    build_report(run_dir)
+    before = _report_files(run_dir)
+    real, calls = build.scene_detail, []
+
+    def interrupted(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 4:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+    monkeypatch.setattr(build, "scene_detail", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        build_report(run_dir)
+    assert _report_files(run_dir) == before
+    assert not [p for p in run_dir.rglob("*") if p.name.endswith(".tmp")]
+
+
+def test_a_first_build_that_fails_leaves_no_report_file(run_dir, monkeypatch):
+    import glconform.report.build as build
+
+    def failing(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+    monkeypatch.setattr(build, "heat_gradient", failing)  # after every data file, before the index
+    with pytest.raises(OSError, match="No space left"):
+        build_report(run_dir)
+    assert _report_files(run_dir) == {}
+
+
+def test_every_file_the_report_names_is_written(run_dir):
+    """The batched build is complete: a data file per result, and every image, scene, geometry and repro file
+    a detail links to exists."""
+    page = build_report(run_dir)
+    data = sorted((run_dir / "_report" / "data").iterdir())
+    assert [p.name for p in data] == sorted(f"{n}.js" for n in range(len(standard_results())))
+    for path in data:
+        d = _data_file(path, "registerDetail")
+        links = list(d["images"].values()) + [d["scene_file"], d["geometry_file"], d["repro"]]
+        for url in filter(None, links):
+            assert (page.parent / unquote(url)).is_file(), url
+    assert (run_dir / "_report" / "index.js").is_file() and page.is_file()
 
 
 @pytest.mark.parametrize("change, message", [

@@ -285,6 +285,25 @@ def test_copy_a_finding_as_text_and_export_the_repro(browser, runs):
     assert "glDrawArrays(GL_TRIANGLE_FAN" in source and "x0 = 8, x1 = 14, y0 = 4, y1 = 10" in source
 
 
+def test_a_passing_difference_shows_the_repro_command_and_the_command_works(browser, runs, tmp_path):
+    """Repro programs are written for failing results only; softpipe's allowed deviation shows the command that
+    writes one, and that command, run in the report's folder, writes a program drawing the scene."""
+    import shlex
+    from glconform.cli import main
+    run_a, _, page, _, _ = runs
+    n, r = find(run_a, ALLOWED_SCENE, "osmesa-softpipe")
+    assert r["verdict"] == "pass (allowed deviation)" and r["counts"]
+    open_result(browser, page, ALLOWED_SCENE, "osmesa-softpipe")
+    assert browser.find_elements(By.ID, "export-repro") == []
+    command = js(browser, "return document.querySelector('#repro-command code').textContent")
+    words = shlex.split(command)
+    assert words[:2] == ["glconform", "repro"] and words[3:5] == ["--backend", "osmesa-softpipe"]
+    assert not any(p.name.endswith(".c") and p.stem == str(n) for p in (run_a / "_report").rglob("*.c"))
+    out = tmp_path / "repro.c"
+    assert main(["repro", str(run_a / words[2]), *words[3:-1], str(out)]) == 0
+    assert "glDrawArrays(GL_LINES" in out.read_text() and ALLOWED_SCENE in out.read_text()
+
+
 def test_description_and_subpixel_bits_apart(browser, runs):
     run_a, _, page, _, _ = runs
     scenes = json.loads((run_a / "results.json").read_text())["scenes"]

@@ -149,6 +149,29 @@ def test_each_fill_convention_gets_its_own_reference_image(tmp_path):
     assert results["top-left"].images["expected"] != results["bottom-left"].images["expected"]
 
 
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_one_reference_image_file_per_scene_and_image_for_every_backend(tmp_path, jobs):
+    """Backends drawn against the same reference image (the reference and bresenham: 8 bits, top-left) share one
+    file, named by the digest of its pixels, whichever worker wrote it; its pixels are the reference's."""
+    import hashlib
+    from glconform.imagefile import read_image
+    from glconform.reference import render
+    summary = run_suite(EXAMPLES, ["reference", "bresenham"], tmp_path / "run", jobs=jobs)
+    by = {(r.backend, r.scene_id): r for r in summary.results}
+    for scene in EXAMPLES:
+        ref, bres = by[("reference", scene.id)], by[("bresenham", scene.id)]
+        if "expected" not in bres.images:  # a skip draws nothing
+            continue
+        assert ref.images["expected"] == bres.images["expected"]
+        image, _ = read_image(tmp_path / "run" / ref.images["expected"])
+        assert np.array_equal(image, render(scene, 8))
+        assert ref.images["expected"].endswith(f"-{hashlib.sha1(image.tobytes()).hexdigest()[:16]}.png")
+    files = list((tmp_path / "run" / "images" / "expected").rglob("*"))
+    assert len([p for p in files if p.is_file()]) == len({r.images["expected"] for r in summary.results
+                                                          if "expected" in r.images})
+    assert not [p for p in (tmp_path / "run").rglob("*.tmp")]
+
+
 def test_scene_timeout_reaches_the_backend(tmp_path):
     import sys
     import time as clock

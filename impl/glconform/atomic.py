@@ -91,6 +91,11 @@ def _each(function: Callable[[Path], None], paths: list[Path]) -> None:
         raise first
 
 
+def sync_directories(directories) -> None:
+    """fsync each directory (side by side), so the renames in them survive a crash of the machine."""
+    _each(_fsync_dir, list(directories))
+
+
 def _synced(dest: Path, tmp: Path) -> None:
     try:
         fsync_file(tmp)
@@ -107,8 +112,11 @@ class AtomicBatch:
     The destinations are renamed in the order they were first written: write the file that makes the rest
     reachable (a page, an index) last."""
 
-    def __init__(self) -> None:
+    def __init__(self, deferred_dirs: set[Path] | None = None) -> None:
+        """deferred_dirs: collect the directories here instead of fsyncing them at commit, for a caller that
+        makes many small batches durable together later (sync_directories)."""
         self._pending: dict[Path, Path] = {}  # destination -> its temporary file, in writing order
+        self._deferred = deferred_dirs
 
     def __len__(self) -> int:
         return len(self._pending)
@@ -171,7 +179,11 @@ class AtomicBatch:
             for dest in pending.keys() - set(renamed):  # not renamed: an error or an interrupt
                 with contextlib.suppress(OSError):
                     pending[dest].unlink()
-        _each(_fsync_dir, list(dict.fromkeys(d.parent for d in renamed)))  # the renames made durable
+        directories = dict.fromkeys(d.parent for d in renamed)
+        if self._deferred is not None:
+            self._deferred.update(directories)
+        else:
+            sync_directories(directories)  # the renames made durable
         return renamed
 
     def discard(self) -> None:

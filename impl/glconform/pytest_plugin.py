@@ -214,6 +214,8 @@ def glconform_session(request):
         session.part.write_text("")
     yield session
     session.close()
+    if session.writer is not None:
+        session.writer.sync()  # the image folders' entries made durable, once each
     if _option(config, "update-expectations"):
         _update_expectations(session)
 

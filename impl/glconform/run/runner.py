@@ -20,7 +20,7 @@ from typing import Callable, Iterable
 
 import numpy as np
 
-from ..atomic import AtomicBatch, atomic_write_text
+from ..atomic import AtomicBatch, atomic_write_text, sync_directories
 from ..backends.base import Backend, BackendError, BackendInfo, Unsupported, check_image, missing_features
 from ..compare import Comparison, compare, default_tolerance
 from ..compare.verdict import ERROR, FAIL, PASS, PASS_ALLOWED, SKIP, Tolerance
@@ -130,17 +130,25 @@ class RunWriter:
     A reference image is named by its pixels' digest (images/expected/<key>/<scene>-<digest>.png): the first
     process to need it writes it and every other backend drawn against the same image, in any worker, links to
     that file; a resumed or forced run can never pick up a different image under the same name. A result's images
-    are written as one batch (glconform.atomic.AtomicBatch) and are in place before its result is logged."""
+    are written as one batch (glconform.atomic.AtomicBatch), each file fsync'd before it is renamed, and are in
+    place before its result is logged; the directories that received them are fsync'd together by sync() (a
+    backend's run calls it when its scenes are done), not once per result."""
 
     def __init__(self, run_dir: Path):
         self.run_dir = Path(run_dir)
         self.run_dir.mkdir(parents=True, exist_ok=True)
         self._expected_written: set[Path] = set()
+        self._directories: set[Path] = set()
 
     def write_images(self, result: SceneResult, scene: Scene, bits: int, tie_rule: str, expected: np.ndarray | None,
                      actual: np.ndarray | None, categories: np.ndarray | None) -> None:
-        with AtomicBatch() as batch:
+        with AtomicBatch(deferred_dirs=self._directories) as batch:
             self._write_images(batch, result, scene, bits, tie_rule, expected, actual, categories)
+
+    def sync(self) -> None:
+        """Make the renames of every image written so far durable (one fsync per directory)."""
+        directories, self._directories = self._directories, set()
+        sync_directories(directories | {d.parent for d in directories})  # new folders' entries too
 
     def _write_images(self, batch: AtomicBatch, result: SceneResult, scene: Scene, bits: int, tie_rule: str,
                       expected: np.ndarray | None, actual: np.ndarray | None, categories: np.ndarray | None) -> None:
@@ -335,6 +343,7 @@ def _run_backend(name: str, scenes: list[Scene], hashes: list[str], run_dir: Pat
             if progress is not None:
                 progress(f"{opened.name} {scene.id}")
     finally:
+        writer.sync()
         if opened.backend is not None:
             try:
                 opened.backend.close()
