@@ -301,6 +301,27 @@ def test_kill_9_of_a_worker_then_sigint_then_resume(tmp_path):
     assert json.loads((run_dir / "run.json").read_text())["state"] == "complete"
 
 
+def test_a_worker_dying_costs_the_scene_it_was_on_not_the_ones_it_had_not_logged(tmp_path):
+    """Results are logged a few at a time; a worker that dies (here: the backend exits the process on its fifth
+    scene) is known by the log's "started" record to have died on that scene: it alone is an error, and the
+    scenes it had finished but not logged run again in a fresh worker."""
+    from glconform.run import run_suite, suite_scenes
+    scenes = suite_scenes(["lines"])[:12]
+    crash = scenes[4].id
+    plugin = tmp_path / "crasher.py"
+    plugin.write_text("import os\nfrom glconform.backends.reference_backend import ReferenceBackend\n"
+                      "class Crasher(ReferenceBackend):\n    def render(self, scene):\n"
+                      f"        if scene.id == {crash!r}:\n            os._exit(9)\n"
+                      "        return super().render(scene)\n")
+    spec = f"{plugin}:Crasher"
+    summary = run_suite(scenes, [spec, "dda"], tmp_path / "run", jobs=2)
+    mine = [r for r in summary.results if r.backend in ("reference", spec)]
+    assert sorted(r.scene_id for r in mine) == sorted(s.id for s in scenes)  # each once
+    errors = [r for r in mine if r.verdict == "error"]
+    assert [r.scene_id for r in errors] == [crash] and "died on this scene" in errors[0].message
+    assert all(r.verdict == "pass" for r in mine if r.scene_id != crash)
+
+
 def test_a_line_cut_short_by_a_kill_is_skipped_on_reading(tmp_path):
     log = ResultLog(tmp_path)
     log.opened("reference", "reference", None, "", "top-left")

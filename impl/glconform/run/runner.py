@@ -130,20 +130,34 @@ class RunWriter:
     A reference image is named by its pixels' digest (images/expected/<key>/<scene>-<digest>.png): the first
     process to need it writes it and every other backend drawn against the same image, in any worker, links to
     that file; a resumed or forced run can never pick up a different image under the same name. A result's images
-    are written as one batch (glconform.atomic.AtomicBatch), each file fsync'd before it is renamed, and are in
-    place before its result is logged; the directories that received them are fsync'd together by sync() (a
-    backend's run calls it when its scenes are done), not once per result."""
+    are written through glconform.atomic.AtomicBatch, each file fsync'd before it is renamed: at once, or with
+    `batched` when commit() is called (a backend's run commits every few results, then logs them, so a logged
+    result's images are in place). The directories that received them are fsync'd together by sync() (when a
+    backend's scenes are done), not once per result."""
 
-    def __init__(self, run_dir: Path):
+    def __init__(self, run_dir: Path, batched: bool = False):
         self.run_dir = Path(run_dir)
         self.run_dir.mkdir(parents=True, exist_ok=True)
         self._expected_written: set[Path] = set()
         self._directories: set[Path] = set()
+        self._batch = AtomicBatch(deferred_dirs=self._directories) if batched else None
 
     def write_images(self, result: SceneResult, scene: Scene, bits: int, tie_rule: str, expected: np.ndarray | None,
                      actual: np.ndarray | None, categories: np.ndarray | None) -> None:
+        if self._batch is not None:
+            self._write_images(self._batch, result, scene, bits, tie_rule, expected, actual, categories)
+            return
         with AtomicBatch(deferred_dirs=self._directories) as batch:
             self._write_images(batch, result, scene, bits, tie_rule, expected, actual, categories)
+
+    def commit(self) -> None:
+        """Put the images written since the last commit in place (batched writers)."""
+        if self._batch is not None:
+            self._batch.commit()
+
+    def discard(self) -> None:
+        if self._batch is not None:
+            self._batch.discard()
 
     def sync(self) -> None:
         """Make the renames of every image written so far durable (one fsync per directory)."""
@@ -325,30 +339,55 @@ class Progress:
             self.stream.write(f"{self.done}/{self.total} ({time.perf_counter() - self.start:.1f} s)\n")
 
 
+COMMIT_EVERY_S = 0.5  # a backend's results are committed and logged at least this often
+
+
 def _run_backend(name: str, scenes: list[Scene], hashes: list[str], run_dir: Path, references: Path | None,
                  expectations_dir: Path | None, tolerance_overrides: dict | None, timeout: float | None,
                  progress=None) -> tuple[OpenedBackend, list[SceneResult]]:
-    """Every scene on one backend, in this process (the unit of work of a run's worker processes); each result is
-    appended to the run's results.jsonl as it arrives (run/store.py)."""
-    writer = RunWriter(run_dir)
+    """Every scene on one backend, in this process (the unit of work of a run's worker processes). Results are
+    appended to the run's results.jsonl (run/store.py) a few at a time, after their images are committed (one
+    flush for many results); before each scene the log notes that it started, so a worker that dies is known to
+    have died on that scene. Leaving early (Ctrl-C, SIGTERM) still commits and logs what was finished."""
+    writer = RunWriter(run_dir, batched=True)
     log = ResultLog(run_dir)
     store = GoldenStore(references) if references is not None else None
     opened = open_backends([name], expectations_dir, timeout)[0]
     log.opened(name, opened.name, opened.info.to_dict() if opened.info else None, opened.error, opened.tie_rule)
-    results = []
-    try:
-        for scene, content_hash in zip(scenes, hashes):
-            results.append(evaluate(scene, opened, store, writer, tolerance_overrides, content_hash))
-            log.result(name, results[-1])
+    results: list[SceneResult] = []
+    pending: list[SceneResult] = []
+
+    def commit() -> None:
+        done = pending[:]
+        pending.clear()
+        writer.commit()  # if this fails or is cut short, these results are not logged: they run again on resume
+        for r in done:
+            log.result(name, r)
             if progress is not None:
-                progress(f"{opened.name} {scene.id}")
+                progress(f"{opened.name} {r.scene_id}")
+
+    try:
+        since = time.perf_counter()
+        for scene, content_hash in zip(scenes, hashes):
+            log.started(name, scene.id)
+            results.append(evaluate(scene, opened, store, writer, tolerance_overrides, content_hash))
+            pending.append(results[-1])
+            if time.perf_counter() - since >= COMMIT_EVERY_S:
+                commit()
+                since = time.perf_counter()
     finally:
-        writer.sync()
-        if opened.backend is not None:
-            try:
-                opened.backend.close()
-            except Exception:
-                pass
+        try:
+            commit()
+        except BaseException:
+            writer.discard()
+            raise
+        finally:
+            writer.sync()
+            if opened.backend is not None:
+                try:
+                    opened.backend.close()
+                except Exception:
+                    pass
     return OpenedBackend(opened.name, None, opened.info, opened.error, opened.expectations, opened.tie_rule), results
 
 

@@ -2,7 +2,8 @@
 
 - run.json: what was asked for (families, backend specs, references, expectations, tolerance, timeout) and the
   state ("running", "interrupted", "complete"), so `glconform run --resume RUN` can finish it.
-- results.jsonl: one JSON line per event, appended and flushed as it happens (a backend opened, a scene's result),
+- results.jsonl: one JSON line per event, appended and flushed as it happens (a backend opened, a scene started,
+  scenes' results: a few at a time, once their images are in place),
   each under an exclusive lock so processes writing side by side never interleave; a line cut short by a kill is
   skipped on reading (its scene runs again on resume). results.json is summarized from it when the run ends, is interrupted or is resumed.
 
@@ -112,10 +113,12 @@ class RunSettings:
 
 @dataclass
 class LoggedRun:
-    """What results.jsonl holds: per backend spec, its last "opened" record and its results in arrival order."""
+    """What results.jsonl holds: per backend spec, its last "opened" record, its results in arrival order and the
+    scene it started last."""
 
     backends: dict[str, dict] = field(default_factory=dict)
     results: dict[str, list[SceneResult]] = field(default_factory=dict)
+    started: dict[str, str] = field(default_factory=dict)  # spec -> the scene id it last started
 
     def done(self, spec: str) -> set[str]:
         return {r.scene_id for r in self.results.get(spec, [])}
@@ -148,6 +151,10 @@ class ResultLog:
     def result(self, spec: str, result: SceneResult) -> None:
         self.append({"spec": spec, "result": result.to_dict()})
 
+    def started(self, spec: str, scene_id: str) -> None:
+        """The scene a backend is about to be checked on (results are logged a few at a time, after it)."""
+        self.append({"spec": spec, "started": scene_id})
+
     def read(self) -> LoggedRun:
         logged = LoggedRun()
         if not self.path.is_file():
@@ -158,6 +165,8 @@ class ResultLog:
                 spec = item["spec"]
                 if "result" in item:
                     logged.results.setdefault(spec, []).append(SceneResult.from_dict(item["result"]))
+                elif "started" in item:
+                    logged.started[spec] = item["started"]
                 else:
                     logged.backends[spec] = item["backend"]
             except (ValueError, KeyError, TypeError):

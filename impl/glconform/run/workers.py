@@ -35,6 +35,7 @@ def _child(target: Callable, conn) -> None:
     """A worker: runs the backend tasks it is sent, one at a time, until it is sent None. Each task ends with
     ("done", spec); progress labels are plain strings; an error is ("failed", message) and the worker exits."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # inherited by the GL workers it starts: Ctrl-C is the parent's
+    signal.signal(signal.SIGTERM, _stop)  # the parent stopping the run: commit and log what is finished, then exit
     while (task := conn.recv()) is not None:
         spec, args = task
         try:
@@ -44,6 +45,10 @@ def _child(target: Callable, conn) -> None:
                        else str(e)))
             sys.exit(3)
         conn.send(("done", spec))
+
+
+def _stop(signum, frame) -> None:
+    raise SystemExit(128 + signum)
 
 
 @dataclass
@@ -125,8 +130,9 @@ def _receive(w: _Worker, progress) -> bool:
 
 @dataclass
 class LostWorker:
-    """What a run does when a backend's worker process dies: the scene it was on becomes an `error` result, and
-    the rest go on in a fresh process (up to MAX_RESTARTS times, then they are errors too)."""
+    """What a run does when a backend's worker process dies: the scene it was on (the last one the log says it
+    started) becomes an `error` result, and the rest, those it finished but had not logged yet included, go on in
+    a fresh process (up to MAX_RESTARTS times, then they are errors too)."""
 
     scenes: list[Scene]
     hashes: list[str]
@@ -146,10 +152,13 @@ class LostWorker:
         name = (logged.backends.get(spec) or {}).get("name") or spec
         self.restarts[spec] = self.restarts.get(spec, 0) + 1
         give_up = self.restarts[spec] > self.MAX_RESTARTS
-        for i in (left if give_up else left[:1]):
-            what = "died on this scene" if i == left[0] else f"died {self.MAX_RESTARTS + 1} times; not evaluated"
-            self._record(spec, name, i, f"the worker process checking {spec} {what} ({why})")
-        return None if give_up or len(left) == 1 else self.task(spec, left[1:])
+        died = next((i for i in left if self.scenes[i].id == logged.started.get(spec)), left[0])
+        rest = [i for i in left if i != died]
+        self._record(spec, name, died, f"the worker process checking {spec} died on this scene ({why})")
+        for i in (rest if give_up else []):
+            self._record(spec, name, i, f"the worker process checking {spec} died {self.MAX_RESTARTS + 1} times; "
+                                        f"not evaluated ({why})")
+        return None if give_up or not rest else self.task(spec, rest)
 
     def _record(self, spec: str, name: str, i: int, message: str) -> None:
         scene = self.scenes[i]
