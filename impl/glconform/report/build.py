@@ -66,8 +66,10 @@ def _finite(value):
 
 def url_to(target: Path, start: Path) -> str:
     """A relative URL from the directory `start` to the file `target` (quoted: ids may hold '#', '?' or '%')."""
-    rel = os.path.relpath(os.path.abspath(target), os.path.abspath(start))
-    return quote(Path(rel).as_posix(), safe="/")
+    target, start = os.path.abspath(target), os.path.abspath(start)
+    inside = target.startswith(start.rstrip(os.sep) + os.sep)  # most of a report's links: no walk up needed
+    rel = target[len(start.rstrip(os.sep)) + 1:] if inside else os.path.relpath(target, start)
+    return quote(rel.replace(os.sep, "/"), safe="/")
 
 
 def heat_gradient() -> str:
