@@ -12,6 +12,7 @@ import multiprocessing as mp
 import multiprocessing.connection as mp_connection
 import signal
 import sys
+import threading
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -71,7 +72,7 @@ def run_parallel(target: Callable, tasks: dict[str, tuple], jobs: int, progress:
             while pending and sum(w.spec is None for w in workers) == 0 and len(workers) < max(jobs, 1):
                 conn, child_conn = ctx.Pipe(duplex=True)
                 proc = ctx.Process(target=_child, args=(target, child_conn), name="glconform-run-worker")
-                proc.start()
+                _start_ignoring_sigint(proc)
                 child_conn.close()  # the worker holds the only other end: its death reads as end of file
                 workers.append(_Worker(proc, conn))
             for w in workers:
@@ -102,6 +103,20 @@ def run_parallel(target: Callable, tasks: dict[str, tuple], jobs: int, progress:
                 w.proc.kill()
                 w.proc.join()
             w.conn.close()
+
+
+def _start_ignoring_sigint(proc: mp.Process) -> None:
+    """Start the worker with SIGINT ignored from its first instruction (a spawned interpreter keeps an ignored
+    SIGINT), so a Ctrl-C while it is still importing is the parent's alone, never a traceback of its own (a Ctrl-C
+    within the milliseconds of the start itself is ignored)."""
+    if threading.current_thread() is not threading.main_thread():
+        proc.start()
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        proc.start()
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _send(w: _Worker, message) -> None:
