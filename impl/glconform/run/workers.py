@@ -85,12 +85,21 @@ def run_parallel(target: Callable, tasks: dict[str, tuple], jobs: int, progress:
                 w.proc.join()
                 while _receive(w, progress):
                     pass
-                w.conn.close()
-                workers.remove(w)
-                if w.spec is not None:
+                if w.spec is not None:  # it stays listed until its loss is recorded (a Ctrl-C may come first)
                     again = lost(w.spec, describe_exit(w.proc.exitcode))
                     if again is not None:
                         pending.appendleft((w.spec, again))
+                    w.spec = None
+                w.conn.close()
+                workers.remove(w)
+    except KeyboardInterrupt:  # a worker that died just before the Ctrl-C (or is dying) still gets its scene recorded
+        for w in workers:
+            if w.spec is not None:
+                w.proc.join(0.05)
+            if w.spec is not None and not w.proc.is_alive():
+                lost(w.spec, describe_exit(w.proc.exitcode))
+                w.spec = None
+        raise
     finally:  # done, Ctrl-C or an error here: stop the workers; what they logged stays
         for w in workers:
             _send(w, None)
