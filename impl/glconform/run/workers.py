@@ -12,6 +12,7 @@ import multiprocessing as mp
 import multiprocessing.connection as mp_connection
 import signal
 import sys
+import threading
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,6 +36,7 @@ def _child(target: Callable, conn) -> None:
     """A worker: runs the backend tasks it is sent, one at a time, until it is sent None. Each task ends with
     ("done", spec); progress labels are plain strings; an error is ("failed", message) and the worker exits."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # inherited by the GL workers it starts: Ctrl-C is the parent's
+    signal.signal(signal.SIGTERM, _stop)  # the parent stopping the run: commit and log what is finished, then exit
     while (task := conn.recv()) is not None:
         spec, args = task
         try:
@@ -44,6 +46,10 @@ def _child(target: Callable, conn) -> None:
                        else str(e)))
             sys.exit(3)
         conn.send(("done", spec))
+
+
+def _stop(signum, frame) -> None:
+    raise SystemExit(128 + signum)
 
 
 @dataclass
@@ -66,7 +72,7 @@ def run_parallel(target: Callable, tasks: dict[str, tuple], jobs: int, progress:
             while pending and sum(w.spec is None for w in workers) == 0 and len(workers) < max(jobs, 1):
                 conn, child_conn = ctx.Pipe(duplex=True)
                 proc = ctx.Process(target=_child, args=(target, child_conn), name="glconform-run-worker")
-                proc.start()
+                _start_ignoring_sigint(proc)
                 child_conn.close()  # the worker holds the only other end: its death reads as end of file
                 workers.append(_Worker(proc, conn))
             for w in workers:
@@ -79,12 +85,21 @@ def run_parallel(target: Callable, tasks: dict[str, tuple], jobs: int, progress:
                 w.proc.join()
                 while _receive(w, progress):
                     pass
-                w.conn.close()
-                workers.remove(w)
-                if w.spec is not None:
+                if w.spec is not None:  # it stays listed until its loss is recorded (a Ctrl-C may come first)
                     again = lost(w.spec, describe_exit(w.proc.exitcode))
                     if again is not None:
                         pending.appendleft((w.spec, again))
+                    w.spec = None
+                w.conn.close()
+                workers.remove(w)
+    except KeyboardInterrupt:  # a worker that died just before the Ctrl-C (or is dying) still gets its scene recorded
+        for w in workers:
+            if w.spec is not None:
+                w.proc.join(0.05)
+            if w.spec is not None and not w.proc.is_alive():
+                lost(w.spec, describe_exit(w.proc.exitcode))
+                w.spec = None
+        raise
     finally:  # done, Ctrl-C or an error here: stop the workers; what they logged stays
         for w in workers:
             _send(w, None)
@@ -97,6 +112,20 @@ def run_parallel(target: Callable, tasks: dict[str, tuple], jobs: int, progress:
                 w.proc.kill()
                 w.proc.join()
             w.conn.close()
+
+
+def _start_ignoring_sigint(proc: mp.Process) -> None:
+    """Start the worker with SIGINT ignored from its first instruction (a spawned interpreter keeps an ignored
+    SIGINT), so a Ctrl-C while it is still importing is the parent's alone, never a traceback of its own (a Ctrl-C
+    within the milliseconds of the start itself is ignored)."""
+    if threading.current_thread() is not threading.main_thread():
+        proc.start()
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        proc.start()
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _send(w: _Worker, message) -> None:
@@ -125,8 +154,9 @@ def _receive(w: _Worker, progress) -> bool:
 
 @dataclass
 class LostWorker:
-    """What a run does when a backend's worker process dies: the scene it was on becomes an `error` result, and
-    the rest go on in a fresh process (up to MAX_RESTARTS times, then they are errors too)."""
+    """What a run does when a backend's worker process dies: the scene it was on (the last one the log says it
+    started) becomes an `error` result, and the rest, those it finished but had not logged yet included, go on in
+    a fresh process (up to MAX_RESTARTS times, then they are errors too)."""
 
     scenes: list[Scene]
     hashes: list[str]
@@ -146,10 +176,13 @@ class LostWorker:
         name = (logged.backends.get(spec) or {}).get("name") or spec
         self.restarts[spec] = self.restarts.get(spec, 0) + 1
         give_up = self.restarts[spec] > self.MAX_RESTARTS
-        for i in (left if give_up else left[:1]):
-            what = "died on this scene" if i == left[0] else f"died {self.MAX_RESTARTS + 1} times; not evaluated"
-            self._record(spec, name, i, f"the worker process checking {spec} {what} ({why})")
-        return None if give_up or len(left) == 1 else self.task(spec, left[1:])
+        died = next((i for i in left if self.scenes[i].id == logged.started.get(spec)), left[0])
+        rest = [i for i in left if i != died]
+        self._record(spec, name, died, f"the worker process checking {spec} died on this scene ({why})")
+        for i in (rest if give_up else []):
+            self._record(spec, name, i, f"the worker process checking {spec} died {self.MAX_RESTARTS + 1} times; "
+                                        f"not evaluated ({why})")
+        return None if give_up or not rest else self.task(spec, rest)
 
     def _record(self, spec: str, name: str, i: int, message: str) -> None:
         scene = self.scenes[i]
