@@ -168,10 +168,10 @@ def _session_goldens(root: Path):
             super().__init__(root)
             self._loaded = {}
 
-        def load(self, scene, bits, tie_rule=TIE_RULE):
+        def load(self, scene, bits, tie_rule=TIE_RULE, content_hash=None):
             key = (scene.id, bits, tie_rule)
             if key not in self._loaded:
-                image = super().load(scene, bits, tie_rule)  # checks the scene hash and the size once
+                image = super().load(scene, bits, tie_rule, content_hash)  # checks the hash and the size once
                 image.flags.writeable = False
                 self._loaded[key] = image
             return self._loaded[key]
