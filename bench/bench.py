@@ -201,10 +201,11 @@ def comparator(llvm, bits: int, fixed: list, repeat: int) -> None:
                              ("32^2 px", np.s_[500:532, 500:532, 0])):
             actual = expected.copy()
             actual[where] ^= 3
-            # as runs compare (FLIP and causes), then without FLIP (OpenImageIO over the differing pixels' box),
-            # then the classifiers alone (causes re-render the reference under each plausible GL mistake)
-            for what, kwargs in (("as runs", {}), ("no FLIP", {"flip": False}),
-                                 ("classifiers", {"flip": False, "causes": False})):
+            # as runs compare (causes; FLIP, OpenImageIO over the differing pixels' box, for failing verdicts: all
+            # three here fail), then without FLIP, then the classifiers alone (causes re-render the reference under
+            # each plausible GL mistake)
+            for what, kwargs in (("as runs", {}), ("no FLIP", {"flip": "never"}),
+                                 ("classifiers", {"flip": "never", "causes": False})):
                 t, _ = timed(lambda: compare(scene, expected, actual, tol, bits, **kwargs), repeat)
                 row(f"{kind}, {label}, {what}", f"{1024 * 1024 / t / 1e6:.1f}",
                     ">= 50" if label == "3%" else "", f"{t * 1e3:.1f}")

@@ -204,3 +204,27 @@ def test_one_source_for_tolerance_options():
     helps = {flag: kw["help"] for _, flag, kw in tolerance_options()}
     assert helps["--shading-count"].startswith("count gate")
     assert all(helps.values())
+
+
+@pytest.mark.skipif(not flip_available(), reason="OpenImageIO without FLIP_diff")
+def test_flip_policy():
+    # FLIP is a statistic for triage: by default computed for failing verdicts only, never for passes.
+    # A pass with differing pixels: one pixel 1 LSB off (shading_lsb is at least 1 for every family).
+    expected, failing = render(FLAT_LIT), render(NO_AMBIENT)
+    near = expected.copy()
+    near[5, 7, 0] += 1
+    fail = compare(FLAT_LIT, expected, failing).verdict
+    assert fail.verdict == FAIL and fail.stats["flip_mean"] > 0 and "flip_computed" not in fail.stats
+    ok = compare(FLAT_LIT, expected, near).verdict
+    assert ok.verdict == PASS and "flip_mean" not in ok.stats and ok.stats["flip_computed"] == 0
+    assert compare(FLAT_LIT, expected, near, flip="always").verdict.stats["flip_mean"] > 0
+    assert compare(FLAT_LIT, expected, near, flip=True).verdict.stats["flip_mean"] > 0  # the former bool
+    never = compare(FLAT_LIT, expected, failing, flip="never").verdict
+    assert "flip_mean" not in never.stats and never.stats["flip_computed"] == 0
+    assert compare(FLAT_LIT, expected, expected).verdict.stats["flip_mean"] == 0  # identical: 0 without computing
+    with pytest.raises(ValueError):
+        compare(FLAT_LIT, expected, near, flip="sometimes")
+    # the verdict itself never depends on FLIP
+    for policy in ("failing", "always", "never"):
+        v = compare(FLAT_LIT, expected, failing, flip=policy).verdict
+        assert (v.verdict, v.counts, v.message) == (fail.verdict, fail.counts, fail.message)

@@ -33,6 +33,9 @@ INTERIOR_MARGIN_PX = 1.0  # tolerance.interior_only: shading is not judged this 
 # categories that fail a scene (coverage and shading beyond their count gates)
 FAILING = ("diamond-exit: violation", "gap", "double hit", "coverage", "shading") + CAUSE_CATEGORIES
 ALLOWED = ("diamond-exit: allowed", "edge ownership")
+# when the FLIP statistic (stats["flip_mean"], never part of a verdict; the slowest step) is computed:
+# "failing" (runs' default) only for failing verdicts, where it helps triage; "always"; "never"
+FLIP_POLICIES = ("failing", "always", "never")
 
 
 @dataclass
@@ -69,6 +72,34 @@ def _bad_input(scene: Scene, expected, actual, tolerance: Tolerance) -> Comparis
     return Comparison(Verdict(FAIL, message, {"coverage": int(cmap.size)}, None, tolerance,
                               [Finding("coverage", "size", message)], {}),
                       cmap, np.full((scene.height, scene.width), 255, np.uint8))
+
+
+def _flip_policy(flip: str | bool) -> str:
+    if flip is True or flip is False:  # the former bool argument
+        return "always" if flip else "never"
+    if flip not in FLIP_POLICIES:
+        raise ValueError(f"flip={flip!r}: expected one of {', '.join(FLIP_POLICIES)}")
+    return flip
+
+
+def _identical_flip(stats: dict, flip: str) -> None:
+    """Identical images: FLIP is 0 without computing it."""
+    if flip == "never":
+        stats["flip_computed"] = 0.0
+    elif shading.flip_available():
+        stats["flip_mean"] = 0.0
+
+
+def _flip_stat(stats: dict, flip: str, verdict: str, expected, actual, diff2d) -> None:
+    """stats["flip_mean"] by the policy, once the verdict is known; else stats["flip_computed"] = 0 (stats are
+    numbers: the policy, or an OpenImageIO without FLIP_diff, is the reason)."""
+    value = None
+    if flip == "always" or (flip == "failing" and verdict == FAIL):
+        value = shading.flip_mean(expected, actual, diff2d)
+    if value is None:
+        stats["flip_computed"] = 0.0
+    else:
+        stats["flip_mean"] = value
 
 
 def _worst(facts: PixelFacts, cats: np.ndarray, failing: list[str]) -> PixelReport | None:
@@ -123,16 +154,18 @@ def _message(verdict: str, counts: dict[str, int], rules: list[str], worst: Pixe
 
 
 def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: Tolerance | None = None,
-            subpixel_bits: int = 8, reference_bits: int | None = None, flip: bool = True,
+            subpixel_bits: int = 8, reference_bits: int | None = None, flip: str | bool = "failing",
             causes: bool = True, alpha_bits: int = 8) -> Comparison:
     """Compare a backend's image with the expected (reference) image of the same scene.
 
     subpixel_bits: the backend's GL_SUBPIXEL_BITS (for the tie band); reference_bits: the bits the expected image
     was rendered with (default: the same, as runs render the reference at the backend's bits). tolerance: None
-    means default_tolerance(scene). flip: compute the FLIP statistic (the slowest part) when images differ.
+    means default_tolerance(scene). flip: when to compute the FLIP statistic, one of FLIP_POLICIES (True means
+    "always", False "never"); where it is not computed stats["flip_computed"] is 0 and flip_mean absent.
     causes: name the GL mistake that explains failing pixels (compare.causes; it re-renders the reference).
     alpha_bits: the backend's destination alpha bits; with 0 its alpha is not compared."""
     tolerance = default_tolerance(scene) if tolerance is None else tolerance
+    flip = _flip_policy(flip)
     reference_bits = subpixel_bits if reference_bits is None else reference_bits
     bad = _bad_input(scene, expected, actual, tolerance)
     if bad is not None:
@@ -143,8 +176,7 @@ def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: T
     if np.array_equal(expected, actual):  # most results of a conforming implementation: no per-pixel work
         stats = {"mean_error": 0.0, "max_error": 0.0, "mse": 0.0, "differing_pixels": 0.0,
                  "subpixel_bits": float(subpixel_bits), "reference_bits": float(reference_bits)}
-        if flip and shading.flip_available():
-            stats["flip_mean"] = 0.0
+        _identical_flip(stats, flip)
         return Comparison(Verdict(PASS, "pass: identical", {}, None, tolerance, [], stats),
                           np.zeros((H, W), np.uint8), np.zeros((H, W), np.uint8))
     facts = pixel_facts(scene, expected, actual, alpha_bits=alpha_bits)
@@ -154,8 +186,7 @@ def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: T
     stats["reference_bits"] = float(reference_bits)
     diff2d = facts.diff.reshape(H, W).astype(np.uint8)
     if not facts.differs.any():
-        if flip and shading.flip_available():
-            stats["flip_mean"] = 0.0
+        _identical_flip(stats, flip)
         return Comparison(Verdict(PASS, "pass: identical", {}, None, tolerance, [], stats),
                           cats.reshape(H, W), diff2d)
 
@@ -258,10 +289,6 @@ def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: T
                                 f"(count gate {tolerance.shading_count}), up to {int(outside[over_rows].max())} LSB "
                                 f"outside; at ({bound['x']}, {bound['y']}) {shading.bound_text(bound, tolerance)}",
                                 tuple((int(q % W), int(q // W)) for q in p[:1000])))
-    if flip:
-        value = shading.flip_mean(expected, actual, diff2d)
-        if value is not None:
-            stats["flip_mean"] = value
 
     if causes:  # the GL mistake whose rendering explains the failing pixels takes them over
         cause = explain_causes(scene, expected, actual, facts, cats, allowance, tolerance, subpixel_bits,
@@ -288,6 +315,7 @@ def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: T
         verdict = PASS_ALLOWED
     else:
         verdict = PASS
+    _flip_stat(stats, flip, verdict, expected, actual, diff2d)
     worst = _worst(facts, cats, failing)
     if worst is not None and worst.category == "shading":
         bound = shading.bound_at(limits, facts.actual, worst.y * W + worst.x, W)
