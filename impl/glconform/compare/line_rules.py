@@ -28,6 +28,7 @@ import numpy as np
 
 from ..reference.geometry import Primitives
 from ..scene import Scene
+from . import kernels
 from .keys import lookup, member, unique
 from .pixels import PixelFacts
 from .verdict import Finding
@@ -154,7 +155,6 @@ class ExpectedGroups:
     inner: np.ndarray     # counted, and so are the groups before and after it: neither a first nor a last one (of
                           # the segment, or where the viewport or a triangle's region cuts it)
     inner_e: np.ndarray   # per diamond-exit fragment: counted, in an inner group
-    pix_keys: np.ndarray  # sorted (segment, pixel) keys of the fragments in the viewport grown by one
     ends: np.ndarray      # (n, 2, 2) pixels holding the endpoints
     e_bounds: np.ndarray  # (n + 1,) slices of the diamond-exit output per segment
 
@@ -180,13 +180,11 @@ class ExpectedGroups:
         used_keys = keys[used]
         inner = used & lookup(used_keys, keys - 1)[0] & lookup(used_keys, keys + 1)[0]
         inner_e = ctx.use_e & inner[np.searchsorted(keys, raw)] if len(keys) else ctx.use_e
-        near = (xy[:, 0] >= -1) & (xy[:, 0] <= W) & (xy[:, 1] >= -1) & (xy[:, 1] <= H)
-        pix_keys = unique(_pixel_key(ctx, seg[near], xy[near]))
         ends = np.floor(ctx.lines.vertices / ctx.s).astype(np.int64)
         size = np.where(ctx.x_major[g_seg], H, W)
         whole = (all_used > 0) & (lo >= 1) & (hi <= size - 2)
         return cls(keys, lo, hi, used, whole, g_seg, g_major, np.bincount(seg, minlength=n) > 0, e_lo, e_hi,
-                   inner, inner_e, pix_keys, ends, np.searchsorted(seg, np.arange(n + 1)))
+                   inner, inner_e, ends, np.searchsorted(seg, np.arange(n + 1)))
 
     def group(self, seg: np.ndarray, major: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(exists, lo, hi) of the group of each (segment, major coordinate)."""
@@ -196,26 +194,16 @@ class ExpectedGroups:
         return found, self.lo[pos], self.hi[pos]
 
 
-def _pixel_key(ctx: LineContext, seg: np.ndarray, xy: np.ndarray) -> np.ndarray:
-    return (seg * (ctx.H + 2) + xy[:, 1] + 1) * (ctx.W + 2) + xy[:, 0] + 1
-
-
 def fits_segment(ctx: LineContext, seg: np.ndarray, xy: np.ndarray) -> np.ndarray:
-    """Whether a pixel could be a fragment of the segment under rule 1: within one unit in x and y of one of its
-    diamond-exit fragments, or, for a segment without any, of a pixel holding an endpoint."""
+    """Whether a pixel (in the viewport) could be a fragment of the segment under rule 1: within one unit in x and
+    y of one of its diamond-exit fragments, or, for a segment without any, of a pixel holding an endpoint."""
     g = ctx.groups
-    # a neighbour's key is the pixel's plus a constant: sorted once, every lookup searches sorted queries
-    base = _pixel_key(ctx, seg, xy)
-    order = np.argsort(base, kind="stable")
-    base = base[order]
-    found = np.zeros(len(seg), bool)
-    for dx in (-1, 0, 1):
-        for dy in (-1, 0, 1):
-            found |= lookup(g.pix_keys, base + dy * (ctx.W + 2) + dx)[0]
-    ok = np.empty(len(seg), bool)
-    ok[order] = found
+    x, y = np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1])
+    assert not len(x) or (x.min() >= 0 and x.max() < ctx.W and y.min() >= 0 and y.max() < ctx.H)
+    found = kernels.fits_near(seg, x, y, ctx.seg_e, np.ascontiguousarray(ctx.xy_e[:, 0]),
+                              np.ascontiguousarray(ctx.xy_e[:, 1]), ctx.W, ctx.H)
     near_end = np.all(np.abs(xy[:, None, :] - g.ends[seg]) <= 1, axis=2).any(axis=1)
-    return ok | (~g.has_e[seg] & near_end)
+    return found | (~g.has_e[seg] & near_end)
 
 
 def _near_group(g: ExpectedGroups, seg, m, n, at) -> np.ndarray:

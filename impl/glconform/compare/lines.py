@@ -31,10 +31,10 @@ from ..reference.framebuffer import to_unorm8
 from ..reference.geometry import AttributeLayout, Primitives
 from ..reference.lines import segment_fragments
 from ..scene import Scene
-from . import line_rules
+from . import kernels, line_rules
 from .line_rules import ALLOWED, VIOLATION  # noqa: F401 (the line categories, re-exported)
 from .line_rules import ExpectedGroups, LineContext, fits_segment
-from .keys import lookup, unique
+from .keys import unique
 from .pixels import PixelFacts, hit_counts
 from .proximity import near_points, segment_neighbourhood
 from .verdict import Finding
@@ -92,22 +92,16 @@ class _Candidates:
 
 
 def _candidates(ctx: LineContext, relevant: np.ndarray) -> _Candidates:
-    W, n_seg = ctx.W, ctx.n_seg
+    W = ctx.W
     capture = CAPTURE_PX + (ctx.width - 1) / 2
     v0, v1 = ctx.lines.vertices[:, 0] / ctx.s, ctx.lines.vertices[:, 1] / ctx.s
     cs, cx, cy, cd = segment_neighbourhood(v0, v1, capture, W, ctx.H, relevant)
     cp = cy * W + cx
     e = ctx.use_e
-    exp_keys, where = np.unique(ctx.pid_e[e] * n_seg + ctx.seg_e[e], return_index=True)
-    exp_inner = ctx.groups.inner_e[e][where]
-    key = cp * n_seg + cs
-    by_key = np.argsort(key, kind="stable")  # sorted queries: the binary searches run in cache
-    expecting, pos = lookup(exp_keys, key[by_key])
-    expecting[by_key], pos[by_key] = expecting.copy(), pos.copy()
-    inner = expecting & exp_inner[pos] if len(exp_keys) else expecting
     # the segments that expect a pixel first (those that cannot spare it before those for which it is a first or
-    # last fragment, which rule 2 lets them omit), then by distance: (cp, ~expecting, ~inner) as one integer
-    order = np.lexsort((cd, cp * 4 + (~expecting) * 2 + ~inner))
+    # last fragment, which rule 2 lets them omit), then by distance
+    order, expecting, inner = kernels.candidate_order(cs, cp, cd, ctx.pid_e[e], ctx.seg_e[e], ctx.groups.inner_e[e],
+                                                      ctx.N)
     cs, cp, cd, expecting, inner = cs[order], cp[order], cd[order], expecting[order], inner[order]
     first = np.r_[True, cp[1:] != cp[:-1]] if len(cp) else np.zeros(0, bool)
     group_start = np.maximum.accumulate(np.where(first, np.arange(len(cp)), 0)) if len(cp) else np.zeros(0, np.int64)

@@ -12,8 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-# candidate cells evaluated per batch: bounds memory for long segments and wide radii
-BATCH = 1 << 22
+from . import kernels
 
 
 def point_segment_distance(px: np.ndarray, py: np.ndarray, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
@@ -62,36 +61,10 @@ def segment_neighbourhood(p0: np.ndarray, p1: np.ndarray, radius: float, width: 
     live = np.flatnonzero(cells > 0)
     if len(live) == 0:
         return empty
-    out = []
-    bounds = np.cumsum(cells[live])
-    first = 0
-    while first < len(live):
-        base = bounds[first - 1] if first else 0
-        last = max(int(np.searchsorted(bounds, base + BATCH, side="right")), first + 1)
-        segs = live[first:last]
-        # per (segment, column): where the segment is in that column; then per cell: a row of that column
-        nc = ncol[segs]
-        sc = np.repeat(segs, nc)
-        col = c_lo[sc] + np.arange(len(sc)) - np.repeat(np.cumsum(nc) - nc, nc)
-        uc = np.clip(col + 0.5, lo_u[sc], hi_u[sc])
-        vc = v0[sc] + (uc - u0[sc]) * slope[sc]
-        first_row = np.floor(vc).astype(np.int64) - reach[sc]
-        nr = nrow[sc]
-        c = np.repeat(np.arange(len(sc)), nr)
-        row = first_row[c] + np.arange(len(c)) - np.repeat(np.cumsum(nr) - nr, nr)
-        s, col = sc[c], col[c]
-        xm = x_major[s]
-        x = np.where(xm, col, row)
-        y = np.where(xm, row, col)
-        inside = (x >= 0) & (x < width) & (y >= 0) & (y < height)
-        if where is not None:
-            inside[inside] = where[y[inside] * width + x[inside]]
-        s, x, y = s[inside], x[inside], y[inside]
-        dist = point_segment_distance(x + 0.5, y + 0.5, p0[s], p1[s])
-        near = dist <= radius
-        out.append((s[near], x[near], y[near], dist[near]))
-        first = last
-    return tuple(np.concatenate([o[i] for o in out]) for i in range(4))  # type: ignore[return-value]
+    use_where = where is not None
+    mask = np.ascontiguousarray(where, dtype=bool) if use_where else np.zeros(1, bool)
+    return kernels.neighbourhood(live, p0, p1, x_major, c_lo, ncol, lo_u, hi_u, u0, v0, slope, reach,
+                                 float(radius), int(width), int(height), mask, use_where)
 
 
 def near_mask(p0: np.ndarray, p1: np.ndarray, radius: float, width: int, height: int) -> np.ndarray:

@@ -1,0 +1,139 @@
+"""The line rules' per-pair loops, compiled (numba): each kernel gives exactly what the numpy expression it replaces
+gives (the same float operations in the same order, the same order of rows), without its sorts and temporaries.
+
+- neighbourhood: the (segment, pixel) pairs within a radius, per segment, column, row (proximity.segment_neighbourhood);
+- candidate_order: the pairs grouped by pixel, those whose segment expects the pixel first (compare.lines);
+- fits_near: whether a pixel is within one unit of one of its segment's diamond-exit fragments (line_rules).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def _distance(px, py, ax, ay, bx, by):
+    # proximity.point_segment_distance for one point
+    dx, dy = bx - ax, by - ay
+    length2 = dx * dx + dy * dy
+    rx, ry = px - ax, py - ay
+    t = (rx * dx + ry * dy) / length2 if length2 > 0 else 0.0
+    t = min(max(t, 0.0), 1.0)
+    return math.hypot(rx - t * dx, ry - t * dy)
+
+
+@njit(cache=True)
+def neighbourhood(live, p0, p1, x_major, c_lo, ncol, lo_u, hi_u, u0, v0, slope, reach, radius, width, height,
+                  where, use_where):
+    """(segment, x, y, distance) of every pixel centre within radius of a live segment: segments in order, then
+    columns (rows for y-major) upwards, then the rows of a column upwards. Two passes: count, then fill."""
+    out_n = 0
+    for fill in range(2):
+        if fill == 1:
+            seg = np.empty(out_n, np.int64)
+            xs = np.empty(out_n, np.int64)
+            ys = np.empty(out_n, np.int64)
+            ds = np.empty(out_n, np.float64)
+        k = 0
+        for s in live:
+            for c in range(ncol[s]):
+                col = c_lo[s] + c
+                uc = min(max(col + 0.5, lo_u[s]), hi_u[s])
+                vc = v0[s] + (uc - u0[s]) * slope[s]
+                row0 = np.int64(math.floor(vc)) - reach[s]
+                for r in range(2 * reach[s] + 1):
+                    row = row0 + r
+                    x, y = (col, row) if x_major[s] else (row, col)
+                    if x < 0 or x >= width or y < 0 or y >= height:
+                        continue
+                    if use_where and not where[y * width + x]:
+                        continue
+                    d = _distance(x + 0.5, y + 0.5, p0[s, 0], p0[s, 1], p1[s, 0], p1[s, 1])
+                    if d <= radius:
+                        if fill == 1:
+                            seg[k], xs[k], ys[k], ds[k] = s, x, y, d
+                        k += 1
+        out_n = k
+    return seg, xs, ys, ds
+
+
+@njit(cache=True)
+def _by_pixel(pid, n_pixels):
+    """Stable counting sort of pixel ids: (start of each pixel's run, the rows in pixel order)."""
+    start = np.zeros(n_pixels + 1, np.int64)
+    for p in pid:
+        start[p + 1] += 1
+    for i in range(n_pixels):
+        start[i + 1] += start[i]
+    at = start[:-1].copy()
+    rows = np.empty(len(pid), np.int64)
+    for i in range(len(pid)):
+        rows[at[pid[i]]] = i
+        at[pid[i]] += 1
+    return start, rows
+
+
+@njit(cache=True)
+def candidate_order(cs, cp, cd, exp_pid, exp_seg, exp_inner, n_pixels):
+    """For pairs (segment cs, pixel cp, distance cd): whether the segment expects the pixel (a diamond-exit fragment
+    (exp_pid, exp_seg)), whether as an inner one (exp_inner of the first such fragment), and the pairs' order:
+    by pixel, then expecting and inner before expecting before the rest, then by distance, ties in input order
+    (np.lexsort((cd, cp * 4 + ~expecting * 2 + ~inner)))."""
+    n = len(cs)
+    e_start, e_rows = _by_pixel(exp_pid, n_pixels)
+    expecting = np.zeros(n, np.bool_)
+    inner = np.zeros(n, np.bool_)
+    rank = np.empty(n, np.int64)
+    for i in range(n):
+        p = cp[i]
+        for j in range(e_start[p], e_start[p + 1]):
+            e = e_rows[j]
+            if exp_seg[e] == cs[i]:
+                expecting[i] = True
+                inner[i] = exp_inner[e]
+                break
+        rank[i] = (0 if expecting[i] else 2) + (0 if inner[i] else 1)
+    start, order = _by_pixel(cp, n_pixels)
+    for p in range(n_pixels):  # insertion sort of each pixel's few pairs by (rank, distance): stable
+        for a in range(start[p] + 1, start[p + 1]):
+            row = order[a]
+            b = a - 1
+            while b >= start[p] and (rank[order[b]] > rank[row]
+                                     or (rank[order[b]] == rank[row] and cd[order[b]] > cd[row])):
+                order[b + 1] = order[b]
+                b -= 1
+            order[b + 1] = row
+    return order, expecting, inner
+
+
+@njit(cache=True)
+def fits_near(seg, x, y, frag_seg, frag_x, frag_y, width, height):
+    """For each (seg, x, y) with (x, y) in the viewport: a fragment of the same segment among frag_* lies within one
+    unit in x and y (the fragments may lie one pixel outside the viewport; those further out are never near)."""
+    W2, H2 = width + 2, height + 2
+    keep = np.zeros(len(frag_seg), np.bool_)
+    cell = np.zeros(len(frag_seg), np.int64)
+    for i in range(len(frag_seg)):
+        if -1 <= frag_x[i] <= width and -1 <= frag_y[i] <= height:
+            keep[i] = True
+            cell[i] = (frag_y[i] + 1) * W2 + frag_x[i] + 1
+    start, rows = _by_pixel(cell[keep], W2 * H2)
+    kept = np.flatnonzero(keep)
+    out = np.zeros(len(seg), np.bool_)
+    for i in range(len(seg)):
+        for dy in range(-1, 2):
+            c0 = (y[i] + 1 + dy) * W2 + x[i] + 1
+            for dx in range(-1, 2):
+                c = c0 + dx
+                for j in range(start[c], start[c + 1]):
+                    if frag_seg[kept[rows[j]]] == seg[i]:
+                        out[i] = True
+                        break
+                if out[i]:
+                    break
+            if out[i]:
+                break
+    return out
