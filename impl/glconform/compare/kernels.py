@@ -110,9 +110,10 @@ def candidate_order(cs, cp, cd, exp_pid, exp_seg, exp_inner, n_pixels):
 
 
 @njit(cache=True)
-def fits_near(seg, x, y, frag_seg, frag_x, frag_y, width, height):
+def fits_near(seg, x, y, frag_seg, frag_x, frag_y, has_frag, ends, width, height):
     """For each (seg, x, y) with (x, y) in the viewport: a fragment of the same segment among frag_* lies within one
-    unit in x and y (the fragments may lie one pixel outside the viewport; those further out are never near)."""
+    unit in x and y (the fragments may lie one pixel outside the viewport; those further out are never near), or,
+    for a segment without fragments (has_frag), one of the two pixels ends[seg] ((n, 2, 2)) does."""
     W2, H2 = width + 2, height + 2
     keep = np.zeros(len(frag_seg), np.bool_)
     cell = np.zeros(len(frag_seg), np.int64)
@@ -124,12 +125,18 @@ def fits_near(seg, x, y, frag_seg, frag_x, frag_y, width, height):
     kept = np.flatnonzero(keep)
     out = np.zeros(len(seg), np.bool_)
     for i in range(len(seg)):
+        s = seg[i]
+        if not has_frag[s]:
+            for k in range(2):
+                if abs(x[i] - ends[s, k, 0]) <= 1 and abs(y[i] - ends[s, k, 1]) <= 1:
+                    out[i] = True
+            continue
         for dy in range(-1, 2):
             c0 = (y[i] + 1 + dy) * W2 + x[i] + 1
             for dx in range(-1, 2):
                 c = c0 + dx
                 for j in range(start[c], start[c + 1]):
-                    if frag_seg[kept[rows[j]]] == seg[i]:
+                    if frag_seg[kept[rows[j]]] == s:
                         out[i] = True
                         break
                 if out[i]:

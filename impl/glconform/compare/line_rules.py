@@ -200,10 +200,8 @@ def fits_segment(ctx: LineContext, seg: np.ndarray, xy: np.ndarray) -> np.ndarra
     g = ctx.groups
     x, y = np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1])
     assert not len(x) or (x.min() >= 0 and x.max() < ctx.W and y.min() >= 0 and y.max() < ctx.H)
-    found = kernels.fits_near(seg, x, y, ctx.seg_e, np.ascontiguousarray(ctx.xy_e[:, 0]),
-                              np.ascontiguousarray(ctx.xy_e[:, 1]), ctx.W, ctx.H)
-    near_end = np.all(np.abs(xy[:, None, :] - g.ends[seg]) <= 1, axis=2).any(axis=1)
-    return found | (~g.has_e[seg] & near_end)
+    return kernels.fits_near(seg, x, y, ctx.seg_e, np.ascontiguousarray(ctx.xy_e[:, 0]),
+                             np.ascontiguousarray(ctx.xy_e[:, 1]), g.has_e, g.ends, ctx.W, ctx.H)
 
 
 def _near_group(g: ExpectedGroups, seg, m, n, at) -> np.ndarray:
@@ -259,37 +257,59 @@ def rule1_correspondence(ctx: LineContext) -> list[Finding]:
     e_major, _ = ctx.major(ctx.seg_e, ctx.xy_e)
     bad_keys = g.keys[corr.bad_g]
     e_missing = ctx.use_e & lookup(bad_keys, ctx.seg_e * _KEY + e_major + _OFF)[0]
+    blamed = np.zeros(ctx.n_seg, bool)
+    blamed[seg[corr.bad_a]] = True
+    blamed[ctx.seg_e[e_missing]] = True
+    loop = np.zeros(ctx.n_seg, bool)
+    loop[ctx.touched[blamed[ctx.touched]]] = True
+    # every reported segment's rows at once (seg and seg_e are sorted by segment): the fragments far from their
+    # correspondent, the expected fragments within one unit of those (shifted by the offset) and the missing ones
+    sel = np.flatnonzero(corr.bad_a & loop[seg])
+    miss = np.flatnonzero(e_missing & loop[ctx.seg_e])
+    with_sel = np.zeros(ctx.n_seg, bool)
+    with_sel[seg[sel]] = True
+    shifted = unique(seg[sel] * _KEY + m[sel] - corr.offset[seg[sel]] + _OFF)
+    e_key = ctx.seg_e * _KEY + e_major + _OFF
+    near = with_sel[ctx.seg_e] & (lookup(shifted, e_key - 1)[0] | lookup(shifted, e_key)[0]
+                                  | lookup(shifted, e_key + 1)[0])
+    near_rows = np.flatnonzero(near)
+    ctx.mark(pid[sel])
+    ctx.mark(ctx.pid_e[near_rows[ctx.use_e[near_rows]]])
+    ctx.mark(ctx.pid_e[miss])
+    return _rule1_findings(ctx, np.flatnonzero(loop), corr.offset, (seg[sel], xy[sel]),
+                           (ctx.seg_e[near_rows], ctx.xy_e[near_rows]), (ctx.seg_e[miss], ctx.xy_e[miss]))
+
+
+def _slices(seg: np.ndarray, xy: np.ndarray, n: int) -> tuple[np.ndarray, list]:
+    """Rows sorted by segment: (per segment bounds, the rows' (x, y) as Python ints)."""
+    return np.searchsorted(seg, np.arange(n + 1)).tolist(), np.asarray(xy, np.int64).reshape(-1, 2).tolist()
+
+
+def _rule1_findings(ctx: LineContext, segments: np.ndarray, offset: np.ndarray, far, near, missing) -> list[Finding]:
+    """The findings of rule1_correspondence, per segment in order: its far fragments, then its missing ones."""
+    (fb, fxy), (nb, nxy), (mb, mxy) = (_slices(*rows, ctx.n_seg) for rows in (far, near, missing))
+    cap = MAX_FINDING_PIXELS
     findings = []
-    # seg and seg_e are sorted by segment: each segment's rows are one slice
-    a_bounds = np.searchsorted(seg, np.arange(ctx.n_seg + 1))
-    e_bounds = ctx.groups.e_bounds
-    blamed = np.union1d(seg[corr.bad_a], ctx.seg_e[e_missing])
-    for i in ctx.touched[np.isin(ctx.touched, blamed)].tolist():
-        sel = a_bounds[i] + np.flatnonzero(corr.bad_a[a_bounds[i]:a_bounds[i + 1]])
-        miss = e_bounds[i] + np.flatnonzero(e_missing[e_bounds[i]:e_bounds[i + 1]])
+    for i in segments.tolist():
         ctx.failed.add(i)
-        d = int(corr.offset[i])
-        exy, e_use, e_pid = ctx.expected_of(i)
-        em, _ = ctx.major(np.full(len(exy), i), exy)
-        if len(sel):
-            near = np.abs(em[:, None] - (m[sel] - d)[None, :]).min(axis=1) <= 1
+        d = int(offset[i])
+        f0, f1, m0, m1 = fb[i], fb[i + 1], mb[i], mb[i + 1]
+        if f1 > f0:
             shift = f" (offset {d:+d} along the major axis)" if d else ""
             findings.append(Finding(
                 VIOLATION, "rule 1",
-                f"rule 1: {ctx.name(i)}: {len(sel)} fragment(s) more than one unit from the corresponding "
-                f"diamond-exit fragment{shift}, e.g. {tuple(int(v) for v in xy[sel][0])}",
-                frag_xy(xy[sel]), ctx.prim(i), frag_xy(exy[near])))
-            ctx.mark(pid[sel])
-            ctx.mark(e_pid[e_use & near])
-        if len(miss):
-            mxy = ctx.xy_e[miss]
+                f"rule 1: {ctx.name(i)}: {f1 - f0} fragment(s) more than one unit from the corresponding "
+                f"diamond-exit fragment{shift}, e.g. {tuple(fxy[f0])}",
+                tuple(map(tuple, fxy[f0:min(f1, f0 + cap)])), ctx.prim(i),
+                tuple(map(tuple, nxy[nb[i]:min(nb[i + 1], nb[i] + cap)]))))
+        if m1 > m0:
+            rows = tuple(map(tuple, mxy[m0:min(m1, m0 + cap)]))
             findings.append(Finding(
                 VIOLATION, "rule 1",
-                f"rule 1: {ctx.name(i)}: {len(miss)} diamond-exit fragment(s) inside the segment have no "
-                f"corresponding fragment, e.g. {tuple(int(v) for v in mxy[0])} (rule 2's one-fragment allowance is "
+                f"rule 1: {ctx.name(i)}: {m1 - m0} diamond-exit fragment(s) inside the segment have no "
+                f"corresponding fragment, e.g. {tuple(mxy[m0])} (rule 2's one-fragment allowance is "
                 f"for the first and last fragments: 14.5.1 allows other algorithms for the initial and final "
-                f"conditions)", frag_xy(mxy), ctx.prim(i), frag_xy(mxy)))
-            ctx.mark(ctx.pid_e[miss])
+                f"conditions)", rows, ctx.prim(i), rows))
     return findings
 
 
