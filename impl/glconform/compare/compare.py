@@ -23,7 +23,7 @@ from . import shading
 from .causes import explain_causes
 from .coverage import classify_triangles, triangle_edges
 from .lines import classify_lines
-from .pixels import PixelFacts, TriangleRaster, pixel_facts, reference_coverage
+from .pixels import LineRaster, PixelFacts, TriangleRaster, pixel_facts, reference_coverage
 from .proximity import near_any
 from .tolerance import default_tolerance, tie_band
 from .verdict import (CATEGORIES, CATEGORY_INDEX, CAUSE_CATEGORIES, FAIL, PASS, PASS_ALLOWED, Finding, PixelReport,
@@ -193,7 +193,8 @@ def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: T
     lines, tris, layout = window_primitives(scene, reference_bits)
     has_lines, has_tris = len(lines.order) > 0, len(tris.order) > 0
     raster = TriangleRaster(tris.vertices, reference_bits, W, H)  # the triangles' fragments, rasterized once
-    covered, tri_foot = reference_coverage(scene, expected, lines, tris, raster, facts.differs)
+    line_raster = LineRaster(scene, lines, reference_bits)  # the segments' fragments, rasterized once
+    covered, tri_foot = reference_coverage(scene, expected, line_raster, tris, raster, facts.differs)
     facts = dataclasses.replace(facts, covered_e=covered)  # covered: the reference's fragments, never values
     findings: list[Finding] = []
     notes: list[str] = []
@@ -235,7 +236,7 @@ def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: T
     allowance = np.zeros(W * H)  # extra LSB of the magnitude gate, per pixel (line colour gradients)
     rules: set[str] = set()
     if has_lines:
-        lr = classify_lines(scene, facts, lines, layout, reference_bits, line_region, tolerance.shading_lsb,
+        lr = classify_lines(scene, facts, line_raster, layout, line_region, tolerance.shading_lsb,
                             tolerance.line_t_px)
         cats[lr.allowed] = CATEGORY_INDEX["diamond-exit: allowed"]
         cats[lr.violation] = CATEGORY_INDEX["diamond-exit: violation"]

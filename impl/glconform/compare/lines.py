@@ -29,13 +29,12 @@ import numpy as np
 
 from ..reference.framebuffer import to_unorm8
 from ..reference.geometry import AttributeLayout, Primitives
-from ..reference.lines import segment_fragments
 from ..scene import Scene
 from . import kernels, line_rules
 from .line_rules import ALLOWED, VIOLATION  # noqa: F401 (the line categories, re-exported)
 from .line_rules import ExpectedGroups, LineContext, fits_segment
 from .keys import unique
-from .pixels import PixelFacts, hit_counts
+from .pixels import LineRaster, PixelFacts, hit_counts
 from .proximity import near_points, segment_neighbourhood
 from .verdict import Finding
 
@@ -242,14 +241,13 @@ def _spare_hits(ctx: LineContext, a_seg, a_pid, a_hits, end, cand: _Candidates, 
     return usable
 
 
-def _context(scene: Scene, facts: PixelFacts, lines: Primitives, bits: int, region: np.ndarray) -> LineContext:
-    W, H = facts.width, facts.height
-    width = max(int(np.floor(scene.line_width + 0.5)), 1)
-    s = float(1 << bits)
+def _context(scene: Scene, facts: PixelFacts, raster: LineRaster, region: np.ndarray) -> LineContext:
+    W, H, lines, width = facts.width, facts.height, raster.lines, raster.line_width
+    s = float(1 << raster.bits)
     v0, v1 = lines.vertices[:, 0], lines.vertices[:, 1]
     delta = v1 - v0
     # lines clipped at the guard band take their whole snapped segment's fragments (13.7: clipping moves no fragment)
-    seg_e, xy_e = segment_fragments(lines.vertices, lines.exact_ends, width, bits, (W, H))
+    seg_e, xy_e = raster.fragments()
     in_view = (xy_e[:, 0] >= 0) & (xy_e[:, 0] < W) & (xy_e[:, 1] >= 0) & (xy_e[:, 1] < H)
     pid_e = np.where(in_view, xy_e[:, 1] * W + xy_e[:, 0], 0)
     use_e = in_view & region[pid_e]
@@ -260,18 +258,20 @@ def _context(scene: Scene, facts: PixelFacts, lines: Primitives, bits: int, regi
     return ctx
 
 
-def classify_lines(scene: Scene, facts: PixelFacts, lines: Primitives, layout: AttributeLayout, bits: int,
-                   region: np.ndarray, shading_lsb: int, line_t_px: float) -> LineResult:
-    """Categorize the line-differing pixels of `region` ((N,) bool) and check the four rules.
+def classify_lines(scene: Scene, facts: PixelFacts, raster: LineRaster, layout: AttributeLayout, region: np.ndarray,
+                   shading_lsb: int, line_t_px: float) -> LineResult:
+    """Categorize the line-differing pixels of `region` ((N,) bool) and check the four rules. raster: the
+    comparison's segments (window primitives at the reference's subpixel bits) and their fragments.
 
     Where segments cross or overlap (corners, reversals, crossings) the image cannot tell which segment produced a
     pixel (without blending it may even hold fragments of several): a fragment is held against a rule only if no
     other segment it fits could have produced it. Additive blending still shows duplicates and omissions."""
     N = facts.width * facts.height
     empty = np.zeros(0, np.int64)
+    lines = raster.lines
     if len(lines.order) == 0:
         return LineResult(empty, empty, empty, np.zeros(N, bool))
-    ctx = _context(scene, facts, lines, bits, region)
+    ctx = _context(scene, facts, raster, region)
     relevant = region & (facts.covered_e | facts.covered_a)
     cand = _candidates(ctx, _asked(ctx, relevant))
     colour_stage = layout.stage == "colour"

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..reference.framebuffer import to_unorm8
 from ..reference.geometry import Primitives
-from ..reference.renderer import line_fragments
+from ..reference.lines import segment_fragments
 from ..reference.triangles import TIE_RULES, triangle_fragments
 from ..scene import Scene
 from .keys import unique
@@ -74,6 +74,31 @@ class TriangleRaster:
         return (np.cumsum(keep) - 1)[t[sel]], xy[sel], w[sel]
 
 
+class LineRaster:
+    """The reference's diamond-exit (wide-line) fragments of one comparison's segments, rasterized once and shared by
+    the footprint and the line rules: every segment's fragments in segment order, in the viewport or not
+    (reference.lines.segment_fragments, as reference.renderer.line_fragments rasterizes them)."""
+
+    def __init__(self, scene: Scene, lines: Primitives, bits: int):
+        self.lines, self.bits, self.width, self.height = lines, bits, scene.width, scene.height
+        self.line_width = max(int(np.floor(scene.line_width + 0.5)), 1)
+        self._fragments: tuple[np.ndarray, np.ndarray] | None = None
+
+    def fragments(self) -> tuple[np.ndarray, np.ndarray]:
+        """(segment, (k, 2) x y) of every fragment."""
+        if self._fragments is None:
+            self._fragments = segment_fragments(self.lines.vertices, self.lines.exact_ends, self.line_width, self.bits,
+                                                (self.width, self.height))
+        return self._fragments
+
+    def in_view(self) -> np.ndarray:
+        """(k, 2) x y of the fragments inside the viewport."""
+        if len(self.lines.order) == 0:
+            return np.zeros((0, 2), np.int64)
+        xy = self.fragments()[1]
+        return xy[(xy[:, 0] >= 0) & (xy[:, 0] < self.width) & (xy[:, 1] >= 0) & (xy[:, 1] < self.height)]
+
+
 def clear_rgba8(scene: Scene) -> np.ndarray:
     return to_unorm8(np.asarray(scene.clear_color, dtype=np.float64))
 
@@ -94,7 +119,7 @@ def _drawn(values: np.ndarray, clear: np.ndarray, channels: int) -> np.ndarray:
     return ((packed_rgba8(values) ^ word) & _channel_mask(channels)) != 0
 
 
-def footprint(scene: Scene, lines: Primitives, tris: Primitives, raster: TriangleRaster, tie_rule: str,
+def footprint(scene: Scene, lines: LineRaster | None, tris: Primitives, raster: TriangleRaster, tie_rule: str,
               where: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(line pixels, triangle pixels): (N,) bool masks of the pixels where the reference has a fragment. With
     `where` ((N,) bool), only the triangles whose bounding box comes within FOOTPRINT_MARGIN_PX of one of its pixels
@@ -109,7 +134,7 @@ def footprint(scene: Scene, lines: Primitives, tris: Primitives, raster: Triangl
         hi = np.ceil(w.max(axis=1) + FOOTPRINT_MARGIN_PX - 0.5) + 0.5
         subset = unique(box_pairs(np.flatnonzero(where), lo, hi, W, H)[1])
     masks = []
-    for xy in (line_fragments(scene, lines, raster.bits)[1] if len(lines.order) else np.zeros((0, 2), np.int64),
+    for xy in (lines.in_view() if lines is not None else np.zeros((0, 2), np.int64),
                raster.fragments(subset, tie_rule)[1]):
         m = np.zeros(W * H, bool)
         m[xy[:, 1] * W + xy[:, 0]] = True
@@ -117,7 +142,7 @@ def footprint(scene: Scene, lines: Primitives, tris: Primitives, raster: Triangl
     return masks[0], masks[1]
 
 
-def reference_coverage(scene: Scene, expected: np.ndarray, lines: Primitives, tris: Primitives, raster: TriangleRaster,
+def reference_coverage(scene: Scene, expected: np.ndarray, lines: LineRaster, tris: Primitives, raster: TriangleRaster,
                        where: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(covered, triangle footprint): where the reference drawn at the raster's subpixel bits has a fragment (exact
     at `where`, the pixels that differ, and their neighbours; see footprint). Centres exactly on an edge depend on
@@ -131,7 +156,7 @@ def reference_coverage(scene: Scene, expected: np.ndarray, lines: Primitives, tr
     for rule in TIE_RULES[1:]:
         if not unexplained or not len(tris.order):
             break
-        other = footprint(scene, Primitives.empty(2, 0), tris, raster, rule, where)[1]
+        other = footprint(scene, None, tris, raster, rule, where)[1]
         left = int((asked & ~(line_mask | other)).sum())
         if left < unexplained:
             tri_mask, unexplained = other, left
