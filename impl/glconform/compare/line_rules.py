@@ -396,25 +396,30 @@ def rule3_columns(ctx: LineContext) -> list[Finding]:
         return findings
     crowded_row = per_key[where.reshape(-1)] > ctx.width
     e_crowded = lookup(crowded_keys, ctx.seg_e * _KEY + ctx.major(ctx.seg_e, ctx.xy_e)[0] + _OFF)[0]
-    key_bounds = np.searchsorted(crowded_keys // _KEY, np.arange(ctx.n_seg + 1))
-    e_bounds = ctx.groups.e_bounds
-    for i in ctx.touched[np.diff(key_bounds)[ctx.touched] > 0].tolist():
-        mj = 0 if ctx.x_major[i] else 1
-        ks = slice(key_bounds[i], key_bounds[i + 1])
-        crowded = crowded_keys[ks] - i * _KEY - _OFF
-        worst = int(crowded_counts[ks].max())
-        sl = slice(ctx.a_bounds[i], ctx.a_bounds[i + 1])
-        pid, xy = ctx.a_pid[sl], xy_a[sl]
-        sel = crowded_row[sl]
+    key_seg = crowded_keys // _KEY
+    key_bounds = np.searchsorted(key_seg, np.arange(ctx.n_seg + 1))
+    loop = np.zeros(ctx.n_seg, bool)
+    loop[ctx.touched[np.diff(key_bounds)[ctx.touched] > 0]] = True
+    # every reported segment's rows at once (a_* and seg_e are sorted by segment)
+    rows = np.flatnonzero(crowded_row & loop[ctx.a_seg])
+    e_rows = np.flatnonzero(e_crowded & loop[ctx.seg_e])
+    ctx.mark(ctx.a_pid[rows[~ctx.a_movable[rows] | (ctx.a_kept[rows] > 0)]])
+    fb, fxy = _slices(ctx.a_seg[rows], xy_a[rows], ctx.n_seg)
+    eb, exy = _slices(ctx.seg_e[e_rows], ctx.xy_e[e_rows], ctx.n_seg)
+    columns = (crowded_keys - key_seg * _KEY - _OFF).tolist()
+    counts = crowded_counts.tolist()
+    kb = key_bounds.tolist()
+    cap = MAX_FINDING_PIXELS
+    for i in np.flatnonzero(loop).tolist():
+        crowded = columns[kb[i]:kb[i + 1]]
         ctx.failed.add(i)
-        exy = ctx.xy_e[e_bounds[i]:e_bounds[i + 1]]
-        axis = "column" if mj == 0 else "row"
+        axis = "column" if ctx.x_major[i] else "row"
         findings.append(Finding(
             VIOLATION, "rule 3",
-            f"rule 3: {ctx.name(i)}: {axis} {', '.join(str(int(c)) for c in crowded[:10])} "
-            f"hold{'s' if len(crowded) == 1 else ''} {worst} fragments (at most {ctx.width})",
-            frag_xy(xy[sel]), ctx.prim(i), frag_xy(exy[e_crowded[e_bounds[i]:e_bounds[i + 1]]])))
-        ctx.mark(pid[sel & (~ctx.a_movable[sl] | (ctx.a_kept[sl] > 0))])
+            f"rule 3: {ctx.name(i)}: {axis} {', '.join(str(c) for c in crowded[:10])} "
+            f"hold{'s' if len(crowded) == 1 else ''} {max(counts[kb[i]:kb[i + 1]])} fragments (at most {ctx.width})",
+            tuple(map(tuple, fxy[fb[i]:min(fb[i + 1], fb[i] + cap)])), ctx.prim(i),
+            tuple(map(tuple, exy[eb[i]:min(eb[i + 1], eb[i] + cap)]))))
     return findings
 
 
