@@ -28,7 +28,6 @@ import numpy as np
 
 from ..reference.geometry import Primitives
 from ..scene import Scene
-from . import kernels
 from .keys import lookup, member, unique
 from .pixels import PixelFacts
 from .verdict import Finding
@@ -200,6 +199,7 @@ def fits_segment(ctx: LineContext, seg: np.ndarray, xy: np.ndarray) -> np.ndarra
     g = ctx.groups
     x, y = np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1])
     assert not len(x) or (x.min() >= 0 and x.max() < ctx.W and y.min() >= 0 and y.max() < ctx.H)
+    from . import kernels  # numba: imported on first use, not with the package
     return kernels.fits_near(seg, x, y, ctx.seg_e, np.ascontiguousarray(ctx.xy_e[:, 0]),
                              np.ascontiguousarray(ctx.xy_e[:, 1]), g.has_e, g.ends, ctx.W, ctx.H)
 

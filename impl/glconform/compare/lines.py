@@ -30,7 +30,7 @@ import numpy as np
 from ..reference.framebuffer import to_unorm8
 from ..reference.geometry import AttributeLayout, Primitives
 from ..scene import Scene
-from . import kernels, line_rules
+from . import line_rules
 from .line_rules import ALLOWED, VIOLATION  # noqa: F401 (the line categories, re-exported)
 from .line_rules import ExpectedGroups, LineContext, fits_segment
 from .keys import unique
@@ -99,6 +99,7 @@ def _candidates(ctx: LineContext, relevant: np.ndarray) -> _Candidates:
     e = ctx.use_e
     # the segments that expect a pixel first (those that cannot spare it before those for which it is a first or
     # last fragment, which rule 2 lets them omit), then by distance
+    from . import kernels  # numba: imported on first use, not with the package
     order, expecting, inner = kernels.candidate_order(cs, cp, cd, ctx.pid_e[e], ctx.seg_e[e], ctx.groups.inner_e[e],
                                                       ctx.N)
     cs, cp, cd, expecting, inner = cs[order], cp[order], cd[order], expecting[order], inner[order]

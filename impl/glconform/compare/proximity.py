@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import kernels
 
 
 def point_segment_distance(px: np.ndarray, py: np.ndarray, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
@@ -63,6 +62,7 @@ def segment_neighbourhood(p0: np.ndarray, p1: np.ndarray, radius: float, width: 
         return empty
     use_where = where is not None
     mask = np.ascontiguousarray(where, dtype=bool) if use_where else np.zeros(1, bool)
+    from . import kernels  # numba: imported on first use, not with the package
     return kernels.neighbourhood(live, p0, p1, x_major, c_lo, ncol, lo_u, hi_u, u0, v0, slope, reach,
                                  float(radius), int(width), int(height), mask, use_where)
 
