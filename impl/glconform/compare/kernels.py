@@ -81,12 +81,13 @@ def candidate_order(cs, cp, cd, exp_pid, exp_seg, exp_inner, n_pixels):
     """For pairs (segment cs, pixel cp, distance cd): whether the segment expects the pixel (a diamond-exit fragment
     (exp_pid, exp_seg)), whether as an inner one (exp_inner of the first such fragment), and the pairs' order:
     by pixel, then expecting and inner before expecting before the rest, then by distance, ties in input order
-    (np.lexsort((cd, cp * 4 + ~expecting * 2 + ~inner)))."""
+    (np.lexsort((cd, cp * 4 + ~expecting * 2 + ~inner))); with, in that order, each pair's position among its
+    pixel's pairs."""
     n = len(cs)
     e_start, e_rows = _by_pixel(exp_pid, n_pixels)
     expecting = np.zeros(n, np.bool_)
     inner = np.zeros(n, np.bool_)
-    rank = np.empty(n, np.int64)
+    tier = np.empty(n, np.int64)
     for i in range(n):
         p = cp[i]
         for j in range(e_start[p], e_start[p + 1]):
@@ -95,18 +96,22 @@ def candidate_order(cs, cp, cd, exp_pid, exp_seg, exp_inner, n_pixels):
                 expecting[i] = True
                 inner[i] = exp_inner[e]
                 break
-        rank[i] = (0 if expecting[i] else 2) + (0 if inner[i] else 1)
+        tier[i] = (0 if expecting[i] else 2) + (0 if inner[i] else 1)
     start, order = _by_pixel(cp, n_pixels)
-    for p in range(n_pixels):  # insertion sort of each pixel's few pairs by (rank, distance): stable
+    for p in range(n_pixels):  # insertion sort of each pixel's few pairs by (tier, distance): stable
         for a in range(start[p] + 1, start[p + 1]):
             row = order[a]
             b = a - 1
-            while b >= start[p] and (rank[order[b]] > rank[row]
-                                     or (rank[order[b]] == rank[row] and cd[order[b]] > cd[row])):
+            while b >= start[p] and (tier[order[b]] > tier[row]
+                                     or (tier[order[b]] == tier[row] and cd[order[b]] > cd[row])):
                 order[b + 1] = order[b]
                 b -= 1
             order[b + 1] = row
-    return order, expecting, inner
+    position = np.empty(n, np.int64)  # of each pair in its pixel's run, in the new order
+    for p in range(n_pixels):
+        for a in range(start[p], start[p + 1]):
+            position[a] = a - start[p]
+    return order, expecting, inner, position
 
 
 @njit(cache=True)

@@ -100,12 +100,10 @@ def _candidates(ctx: LineContext, relevant: np.ndarray) -> _Candidates:
     # the segments that expect a pixel first (those that cannot spare it before those for which it is a first or
     # last fragment, which rule 2 lets them omit), then by distance
     from . import kernels  # numba: imported on first use, not with the package
-    order, expecting, inner = kernels.candidate_order(cs, cp, cd, ctx.pid_e[e], ctx.seg_e[e], ctx.groups.inner_e[e],
-                                                      ctx.N)
+    order, expecting, inner, rank = kernels.candidate_order(cs, cp, cd, ctx.pid_e[e], ctx.seg_e[e],
+                                                            ctx.groups.inner_e[e], ctx.N)
     cs, cp, cd, expecting, inner = cs[order], cp[order], cd[order], expecting[order], inner[order]
-    first = np.r_[True, cp[1:] != cp[:-1]] if len(cp) else np.zeros(0, bool)
-    group_start = np.maximum.accumulate(np.where(first, np.arange(len(cp)), 0)) if len(cp) else np.zeros(0, np.int64)
-    rank = np.arange(len(cp)) - group_start
+    first = rank == 0
     fits = fits_segment(ctx, cs, np.stack([cp % W, cp // W], axis=1)) if len(cp) else np.zeros(0, bool)
     return _Candidates(cs, cp, cd, expecting, inner, first, rank, fits)
 
