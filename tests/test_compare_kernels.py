@@ -1,0 +1,82 @@
+"""The line rules' compiled kernels (compare.kernels) against independent computations written out here: every
+pixel against every segment, a lexicographic sort, every fragment against every pixel."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from glconform.compare import kernels
+from glconform.compare.proximity import segment_neighbourhood
+
+S = 40
+
+
+def test_neighbourhood_is_every_pixel_within_reach_of_every_segment():
+    rng = np.random.default_rng(3)
+    p0 = rng.uniform(-5, S + 5, (30, 2))
+    p1 = p0 + rng.uniform(-15, 15, (30, 2))
+    p1[0] = p0[0]  # a point segment
+    p1[1] = p0[1] + (7.0, 0.0)  # axis-aligned, both majors
+    p1[2] = p0[2] + (0.0, -7.0)
+    where = rng.random(S * S) < 0.7
+    for radius in (0.5, 1.5, 3.0):
+        for mask in (None, where):
+            s, x, y, d = segment_neighbourhood(p0, p1, radius, S, S, mask)
+            # brute force: every pixel centre against every segment, the clamped projection
+            yy, xx = np.divmod(np.arange(S * S), S)
+            c = np.stack([xx + 0.5, yy + 0.5], axis=1)[:, None, :]
+            dd = (p1 - p0)[None]
+            t = np.clip(((c - p0[None]) * dd).sum(axis=2) / np.maximum((dd * dd).sum(axis=2), 1e-300), 0, 1)
+            dist = np.hypot(*(c - p0[None] - t[..., None] * dd).transpose(2, 0, 1))
+            near = dist <= radius
+            if mask is not None:
+                near &= mask[:, None]
+            pix, seg = np.nonzero(near)
+            want = set(zip(seg.tolist(), (pix % S).tolist(), (pix // S).tolist()))
+            got = list(zip(s.tolist(), x.tolist(), y.tolist()))
+            assert len(got) == len(set(got)) and set(got) == want
+            assert np.allclose(d, dist[y * S + x, s], rtol=0, atol=1e-12)
+            assert np.all(np.diff(s) >= 0)  # segments in order
+
+
+def test_candidate_order_is_the_lexicographic_order():
+    rng = np.random.default_rng(4)
+    n, pixels = 3000, 200
+    cs = rng.integers(0, 50, n)
+    cp = rng.integers(0, pixels, n)
+    cd = rng.integers(0, 4, n) / 2.0  # ties in distance
+    exp_pid = rng.integers(0, pixels, 2000)
+    exp_seg = rng.integers(0, 50, 2000)
+    exp_inner = rng.random(2000) < 0.5
+    order, expecting, inner, position = kernels.candidate_order(cs, cp, cd, exp_pid, exp_seg, exp_inner, pixels)
+    first = {}
+    for k, (p, s_) in enumerate(zip(exp_pid.tolist(), exp_seg.tolist())):
+        first.setdefault((p, s_), k)
+    want_exp = np.array([(p, s_) in first for p, s_ in zip(cp.tolist(), cs.tolist())])
+    want_inner = np.array([bool(exp_inner[first[(p, s_)]]) if (p, s_) in first else False
+                           for p, s_ in zip(cp.tolist(), cs.tolist())])
+    assert np.array_equal(expecting, want_exp) and np.array_equal(inner, want_inner)
+    want_order = np.lexsort((cd, cp * 4 + (~want_exp) * 2 + ~want_inner))
+    assert np.array_equal(order, want_order)
+    sorted_p = cp[order]
+    want_pos = np.array([int((sorted_p[:k] == sorted_p[k]).sum()) for k in range(n)])
+    assert np.array_equal(position, want_pos)
+
+
+def test_fits_near_is_within_one_unit_of_a_fragment_of_the_same_segment():
+    rng = np.random.default_rng(5)
+    W, H = 30, 20
+    frag_seg = rng.integers(0, 10, 400)
+    frag_x = rng.integers(-3, W + 3, 400)
+    frag_y = rng.integers(-3, H + 3, 400)
+    has = np.bincount(frag_seg, minlength=12) > 0  # segments 10 and 11 have none
+    ends = rng.integers(0, 20, (12, 2, 2))
+    seg = rng.integers(0, 12, 1000)
+    x = rng.integers(0, W, 1000)
+    y = rng.integers(0, H, 1000)
+    got = kernels.fits_near(seg, x, y, frag_seg, frag_x, frag_y, has, ends, W, H)
+    same = seg[:, None] == frag_seg[None, :]
+    near = (np.abs(x[:, None] - frag_x[None]) <= 1) & (np.abs(y[:, None] - frag_y[None]) <= 1)
+    at_end = np.all(np.abs(np.stack([x, y], axis=1)[:, None, :] - ends[seg]) <= 1, axis=2).any(axis=1)
+    want = (same & near).any(axis=1) | (~has[seg] & at_end)
+    assert np.array_equal(got, want) and want.any() and not want.all()
