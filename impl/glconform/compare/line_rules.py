@@ -154,7 +154,6 @@ class ExpectedGroups:
     inner: np.ndarray     # counted, and so are the groups before and after it: neither a first nor a last one (of
                           # the segment, or where the viewport or a triangle's region cuts it)
     inner_e: np.ndarray   # per diamond-exit fragment: counted, in an inner group
-    pix_keys: np.ndarray  # sorted (segment, pixel) keys of the fragments in the viewport grown by one
     ends: np.ndarray      # (n, 2, 2) pixels holding the endpoints
     e_bounds: np.ndarray  # (n + 1,) slices of the diamond-exit output per segment
 
@@ -180,13 +179,11 @@ class ExpectedGroups:
         used_keys = keys[used]
         inner = used & lookup(used_keys, keys - 1)[0] & lookup(used_keys, keys + 1)[0]
         inner_e = ctx.use_e & inner[np.searchsorted(keys, raw)] if len(keys) else ctx.use_e
-        near = (xy[:, 0] >= -1) & (xy[:, 0] <= W) & (xy[:, 1] >= -1) & (xy[:, 1] <= H)
-        pix_keys = unique(_pixel_key(ctx, seg[near], xy[near]))
         ends = np.floor(ctx.lines.vertices / ctx.s).astype(np.int64)
         size = np.where(ctx.x_major[g_seg], H, W)
         whole = (all_used > 0) & (lo >= 1) & (hi <= size - 2)
         return cls(keys, lo, hi, used, whole, g_seg, g_major, np.bincount(seg, minlength=n) > 0, e_lo, e_hi,
-                   inner, inner_e, pix_keys, ends, np.searchsorted(seg, np.arange(n + 1)))
+                   inner, inner_e, ends, np.searchsorted(seg, np.arange(n + 1)))
 
     def group(self, seg: np.ndarray, major: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(exists, lo, hi) of the group of each (segment, major coordinate)."""
@@ -196,26 +193,15 @@ class ExpectedGroups:
         return found, self.lo[pos], self.hi[pos]
 
 
-def _pixel_key(ctx: LineContext, seg: np.ndarray, xy: np.ndarray) -> np.ndarray:
-    return (seg * (ctx.H + 2) + xy[:, 1] + 1) * (ctx.W + 2) + xy[:, 0] + 1
-
-
 def fits_segment(ctx: LineContext, seg: np.ndarray, xy: np.ndarray) -> np.ndarray:
-    """Whether a pixel could be a fragment of the segment under rule 1: within one unit in x and y of one of its
-    diamond-exit fragments, or, for a segment without any, of a pixel holding an endpoint."""
+    """Whether a pixel (in the viewport) could be a fragment of the segment under rule 1: within one unit in x and
+    y of one of its diamond-exit fragments, or, for a segment without any, of a pixel holding an endpoint."""
     g = ctx.groups
-    # a neighbour's key is the pixel's plus a constant: sorted once, every lookup searches sorted queries
-    base = _pixel_key(ctx, seg, xy)
-    order = np.argsort(base, kind="stable")
-    base = base[order]
-    found = np.zeros(len(seg), bool)
-    for dx in (-1, 0, 1):
-        for dy in (-1, 0, 1):
-            found |= lookup(g.pix_keys, base + dy * (ctx.W + 2) + dx)[0]
-    ok = np.empty(len(seg), bool)
-    ok[order] = found
-    near_end = np.all(np.abs(xy[:, None, :] - g.ends[seg]) <= 1, axis=2).any(axis=1)
-    return ok | (~g.has_e[seg] & near_end)
+    x, y = np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1])
+    assert not len(x) or (x.min() >= 0 and x.max() < ctx.W and y.min() >= 0 and y.max() < ctx.H)
+    from . import kernels  # numba: imported on first use, not with the package
+    return kernels.fits_near(seg, x, y, ctx.seg_e, np.ascontiguousarray(ctx.xy_e[:, 0]),
+                             np.ascontiguousarray(ctx.xy_e[:, 1]), g.has_e, g.ends, ctx.W, ctx.H)
 
 
 def _near_group(g: ExpectedGroups, seg, m, n, at) -> np.ndarray:
@@ -271,37 +257,59 @@ def rule1_correspondence(ctx: LineContext) -> list[Finding]:
     e_major, _ = ctx.major(ctx.seg_e, ctx.xy_e)
     bad_keys = g.keys[corr.bad_g]
     e_missing = ctx.use_e & lookup(bad_keys, ctx.seg_e * _KEY + e_major + _OFF)[0]
+    blamed = np.zeros(ctx.n_seg, bool)
+    blamed[seg[corr.bad_a]] = True
+    blamed[ctx.seg_e[e_missing]] = True
+    loop = np.zeros(ctx.n_seg, bool)
+    loop[ctx.touched[blamed[ctx.touched]]] = True
+    # every reported segment's rows at once (seg and seg_e are sorted by segment): the fragments far from their
+    # correspondent, the expected fragments within one unit of those (shifted by the offset) and the missing ones
+    sel = np.flatnonzero(corr.bad_a & loop[seg])
+    miss = np.flatnonzero(e_missing & loop[ctx.seg_e])
+    with_sel = np.zeros(ctx.n_seg, bool)
+    with_sel[seg[sel]] = True
+    shifted = unique(seg[sel] * _KEY + m[sel] - corr.offset[seg[sel]] + _OFF)
+    e_key = ctx.seg_e * _KEY + e_major + _OFF
+    near = with_sel[ctx.seg_e] & (lookup(shifted, e_key - 1)[0] | lookup(shifted, e_key)[0]
+                                  | lookup(shifted, e_key + 1)[0])
+    near_rows = np.flatnonzero(near)
+    ctx.mark(pid[sel])
+    ctx.mark(ctx.pid_e[near_rows[ctx.use_e[near_rows]]])
+    ctx.mark(ctx.pid_e[miss])
+    return _rule1_findings(ctx, np.flatnonzero(loop), corr.offset, (seg[sel], xy[sel]),
+                           (ctx.seg_e[near_rows], ctx.xy_e[near_rows]), (ctx.seg_e[miss], ctx.xy_e[miss]))
+
+
+def _slices(seg: np.ndarray, xy: np.ndarray, n: int) -> tuple[np.ndarray, list]:
+    """Rows sorted by segment: (per segment bounds, the rows' (x, y) as Python ints)."""
+    return np.searchsorted(seg, np.arange(n + 1)).tolist(), np.asarray(xy, np.int64).reshape(-1, 2).tolist()
+
+
+def _rule1_findings(ctx: LineContext, segments: np.ndarray, offset: np.ndarray, far, near, missing) -> list[Finding]:
+    """The findings of rule1_correspondence, per segment in order: its far fragments, then its missing ones."""
+    (fb, fxy), (nb, nxy), (mb, mxy) = (_slices(*rows, ctx.n_seg) for rows in (far, near, missing))
+    cap = MAX_FINDING_PIXELS
     findings = []
-    # seg and seg_e are sorted by segment: each segment's rows are one slice
-    a_bounds = np.searchsorted(seg, np.arange(ctx.n_seg + 1))
-    e_bounds = ctx.groups.e_bounds
-    blamed = np.union1d(seg[corr.bad_a], ctx.seg_e[e_missing])
-    for i in ctx.touched[np.isin(ctx.touched, blamed)].tolist():
-        sel = a_bounds[i] + np.flatnonzero(corr.bad_a[a_bounds[i]:a_bounds[i + 1]])
-        miss = e_bounds[i] + np.flatnonzero(e_missing[e_bounds[i]:e_bounds[i + 1]])
+    for i in segments.tolist():
         ctx.failed.add(i)
-        d = int(corr.offset[i])
-        exy, e_use, e_pid = ctx.expected_of(i)
-        em, _ = ctx.major(np.full(len(exy), i), exy)
-        if len(sel):
-            near = np.abs(em[:, None] - (m[sel] - d)[None, :]).min(axis=1) <= 1
+        d = int(offset[i])
+        f0, f1, m0, m1 = fb[i], fb[i + 1], mb[i], mb[i + 1]
+        if f1 > f0:
             shift = f" (offset {d:+d} along the major axis)" if d else ""
             findings.append(Finding(
                 VIOLATION, "rule 1",
-                f"rule 1: {ctx.name(i)}: {len(sel)} fragment(s) more than one unit from the corresponding "
-                f"diamond-exit fragment{shift}, e.g. {tuple(int(v) for v in xy[sel][0])}",
-                frag_xy(xy[sel]), ctx.prim(i), frag_xy(exy[near])))
-            ctx.mark(pid[sel])
-            ctx.mark(e_pid[e_use & near])
-        if len(miss):
-            mxy = ctx.xy_e[miss]
+                f"rule 1: {ctx.name(i)}: {f1 - f0} fragment(s) more than one unit from the corresponding "
+                f"diamond-exit fragment{shift}, e.g. {tuple(fxy[f0])}",
+                tuple(map(tuple, fxy[f0:min(f1, f0 + cap)])), ctx.prim(i),
+                tuple(map(tuple, nxy[nb[i]:min(nb[i + 1], nb[i] + cap)]))))
+        if m1 > m0:
+            rows = tuple(map(tuple, mxy[m0:min(m1, m0 + cap)]))
             findings.append(Finding(
                 VIOLATION, "rule 1",
-                f"rule 1: {ctx.name(i)}: {len(miss)} diamond-exit fragment(s) inside the segment have no "
-                f"corresponding fragment, e.g. {tuple(int(v) for v in mxy[0])} (rule 2's one-fragment allowance is "
+                f"rule 1: {ctx.name(i)}: {m1 - m0} diamond-exit fragment(s) inside the segment have no "
+                f"corresponding fragment, e.g. {tuple(mxy[m0])} (rule 2's one-fragment allowance is "
                 f"for the first and last fragments: 14.5.1 allows other algorithms for the initial and final "
-                f"conditions)", frag_xy(mxy), ctx.prim(i), frag_xy(mxy)))
-            ctx.mark(ctx.pid_e[miss])
+                f"conditions)", rows, ctx.prim(i), rows))
     return findings
 
 
@@ -388,25 +396,30 @@ def rule3_columns(ctx: LineContext) -> list[Finding]:
         return findings
     crowded_row = per_key[where.reshape(-1)] > ctx.width
     e_crowded = lookup(crowded_keys, ctx.seg_e * _KEY + ctx.major(ctx.seg_e, ctx.xy_e)[0] + _OFF)[0]
-    key_bounds = np.searchsorted(crowded_keys // _KEY, np.arange(ctx.n_seg + 1))
-    e_bounds = ctx.groups.e_bounds
-    for i in ctx.touched[np.diff(key_bounds)[ctx.touched] > 0].tolist():
-        mj = 0 if ctx.x_major[i] else 1
-        ks = slice(key_bounds[i], key_bounds[i + 1])
-        crowded = crowded_keys[ks] - i * _KEY - _OFF
-        worst = int(crowded_counts[ks].max())
-        sl = slice(ctx.a_bounds[i], ctx.a_bounds[i + 1])
-        pid, xy = ctx.a_pid[sl], xy_a[sl]
-        sel = crowded_row[sl]
+    key_seg = crowded_keys // _KEY
+    key_bounds = np.searchsorted(key_seg, np.arange(ctx.n_seg + 1))
+    loop = np.zeros(ctx.n_seg, bool)
+    loop[ctx.touched[np.diff(key_bounds)[ctx.touched] > 0]] = True
+    # every reported segment's rows at once (a_* and seg_e are sorted by segment)
+    rows = np.flatnonzero(crowded_row & loop[ctx.a_seg])
+    e_rows = np.flatnonzero(e_crowded & loop[ctx.seg_e])
+    ctx.mark(ctx.a_pid[rows[~ctx.a_movable[rows] | (ctx.a_kept[rows] > 0)]])
+    fb, fxy = _slices(ctx.a_seg[rows], xy_a[rows], ctx.n_seg)
+    eb, exy = _slices(ctx.seg_e[e_rows], ctx.xy_e[e_rows], ctx.n_seg)
+    columns = (crowded_keys - key_seg * _KEY - _OFF).tolist()
+    counts = crowded_counts.tolist()
+    kb = key_bounds.tolist()
+    cap = MAX_FINDING_PIXELS
+    for i in np.flatnonzero(loop).tolist():
+        crowded = columns[kb[i]:kb[i + 1]]
         ctx.failed.add(i)
-        exy = ctx.xy_e[e_bounds[i]:e_bounds[i + 1]]
-        axis = "column" if mj == 0 else "row"
+        axis = "column" if ctx.x_major[i] else "row"
         findings.append(Finding(
             VIOLATION, "rule 3",
-            f"rule 3: {ctx.name(i)}: {axis} {', '.join(str(int(c)) for c in crowded[:10])} "
-            f"hold{'s' if len(crowded) == 1 else ''} {worst} fragments (at most {ctx.width})",
-            frag_xy(xy[sel]), ctx.prim(i), frag_xy(exy[e_crowded[e_bounds[i]:e_bounds[i + 1]]])))
-        ctx.mark(pid[sel & (~ctx.a_movable[sl] | (ctx.a_kept[sl] > 0))])
+            f"rule 3: {ctx.name(i)}: {axis} {', '.join(str(c) for c in crowded[:10])} "
+            f"hold{'s' if len(crowded) == 1 else ''} {max(counts[kb[i]:kb[i + 1]])} fragments (at most {ctx.width})",
+            tuple(map(tuple, fxy[fb[i]:min(fb[i + 1], fb[i] + cap)])), ctx.prim(i),
+            tuple(map(tuple, exy[eb[i]:min(eb[i + 1], eb[i] + cap)]))))
     return findings
 
 
