@@ -40,7 +40,7 @@ if ! cmp -s pyproject.toml "$stamp" || ! "$venv/bin/python" -c "import glconform
   "$venv/bin/python" -m pip install -q --disable-pip-version-check -e '.[test]'
   cp pyproject.toml "$stamp"
 fi
-# The reference's compiled kernels go into numba's on-disk cache once (seconds), not into every test worker and run
+# The numba kernels (reference and comparator) go into numba's on-disk cache once (seconds), not into every test and run
 # worker at the same time; when the cache is current this takes under a second.
-"$venv/bin/python" -c "from glconform.reference.renderer import compile_kernels; compile_kernels()"
+"$venv/bin/python" -m glconform.compile
 echo "bootstrap: ready: $venv/bin/glconform, $venv/bin/python -m pytest"

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..scene import Draw, Scene
+from ..scene import Scene
 from .framebuffer import compose, to_fixed, to_unorm8
 from .geometry import AttributeLayout, Primitives, window_primitives
 from .lighting import DEFAULT_READING, Reading, shade
@@ -130,14 +130,6 @@ def render_by_fragments(scene: Scene, subpixel_bits: int = DEFAULT_SUBPIXEL_BITS
                         reading: Reading = DEFAULT_READING, interpolation: str = "perspective") -> np.ndarray:
     """render() from the fragment lists alone, never by the kernels: what the tests hold the kernels to."""
     return _render(scene, subpixel_bits, tie_rule, reading, interpolation, compiled=False)
-
-
-def compile_kernels() -> None:
-    """Compile the reference's kernels into numba's on-disk cache now (seconds once; then every new process loads
-    them in well under a second), by drawing one small triangle and one small line: bootstrap.sh calls it, so test
-    workers and runs started after it never compile on their own, each at the same time."""
-    render(Scene(id="compile-kernels", width=4, height=4,
-                 draws=(Draw("triangles", ((-1, -1, 0), (1, -1, 0), (0, 1, 0))), Draw("lines", ((-1, 0, 0), (1, 0, 0))))))
 
 
 def _render(scene: Scene, subpixel_bits: int, tie_rule: str, reading: Reading, interpolation: str,
