@@ -16,7 +16,7 @@ import numpy as np
 
 from ..reference.framebuffer import to_unorm8
 from ..reference.geometry import Primitives
-from ..reference.lines import segment_fragments
+from ..reference.lines import line_width_px, segment_fragments
 from ..reference.triangles import TIE_RULES, triangle_fragments
 from ..scene import Scene
 from .keys import unique
@@ -81,7 +81,7 @@ class LineRaster:
 
     def __init__(self, scene: Scene, lines: Primitives, bits: int):
         self.lines, self.bits, self.width, self.height = lines, bits, scene.width, scene.height
-        self.line_width = max(int(np.floor(scene.line_width + 0.5)), 1)
+        self.line_width = line_width_px(scene.line_width)
         self._fragments: tuple[np.ndarray, np.ndarray] | None = None
 
     def fragments(self) -> tuple[np.ndarray, np.ndarray]:

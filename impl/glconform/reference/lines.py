@@ -24,6 +24,11 @@ import numpy as np
 BATCH = 1 << 18
 
 
+def line_width_px(line_width: float) -> int:
+    """A line width in fragments: rounded to the nearest integer, 0 acting as 1 (GL 4.6 section 14.5.2.1)."""
+    return max(int(np.floor(line_width + 0.5)), 1)
+
+
 def _floor_div_exact(num: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """floor(num/den) and whether the division is exact, for den > 0."""
     q = np.floor_divide(num, den)

@@ -8,7 +8,7 @@ from ..scene import Scene
 from .framebuffer import compose, to_fixed, to_unorm8
 from .geometry import AttributeLayout, Primitives, window_primitives
 from .lighting import DEFAULT_READING, Reading, shade
-from .lines import segment_fragments
+from .lines import line_width_px, segment_fragments
 from .triangles import TIE_RULES, triangle_fragments
 
 DEFAULT_SUBPIXEL_BITS = 8
@@ -75,14 +75,9 @@ def _fragment_rgba8(scene: Scene, prims: Primitives, layout: AttributeLayout, in
     return out
 
 
-def line_width_px(scene: Scene) -> int:
-    """The line width in fragments: rounded to the nearest integer, 0 acting as 1 (14.5.2.1)."""
-    return max(int(np.floor(scene.line_width + 0.5)), 1)
-
-
 def line_fragments(scene, lines: Primitives, subpixel_bits):
     """Diamond-exit (or wide-line) fragments of the lines inside the viewport: (segment, (k, 2) x y, (k, 2) weights)."""
-    width = line_width_px(scene)
+    width = line_width_px(scene.line_width)
     seg, xy = segment_fragments(lines.vertices, lines.exact_ends, width, subpixel_bits, (scene.width, scene.height))
     # t = ((p_r - p_a) . (p_b - p_a)) / |p_b - p_a|^2 at the fragment centre (14.5.1 eq. 14.5), from per-segment
     # values gathered per fragment (the same float operations in the same order), a chunk of fragments at a time
@@ -159,7 +154,7 @@ def _render_compiled(scene: Scene, lines: Primitives, tris: Primitives, subpixel
                    int(to_fixed(np.float64(scene.clear_depth))), np.int64)
     state = (bool(scene.depth_test), kernels.DEPTH_CODES[scene.depth_func], scene.blend == "additive", image, zbuf)
     perspective, smooth = interpolation != "window-linear", scene.shade_model == "smooth"
-    width = line_width_px(scene)
+    width = line_width_px(scene.line_width)
     kind = np.concatenate([np.zeros(len(lines.order), np.int8), np.ones(len(tris.order), np.int8)])
     by_order = np.argsort(np.concatenate([lines.order, tris.order]), kind="stable")
     index = np.concatenate([np.arange(len(lines.order)), np.arange(len(tris.order))])[by_order]

@@ -12,7 +12,7 @@ import numpy as np
 from ..compare.coverage import triangle_edges
 from ..compare.proximity import near_mask
 from ..reference.geometry import window_primitives
-from ..reference.lines import segment_fragments
+from ..reference.lines import line_width_px, segment_fragments
 from ..scene import Scene
 from .images import pack_plane
 
@@ -52,7 +52,7 @@ def scene_geometry(scene: Scene, bits: int, band: float | None) -> dict:
     out = {"bits": bits, "band": band, "edges": _flat(edges, bits), "segments": _flat(segments, bits),
            "cut": int(max(len(edges), len(segments)) > MAX_EDGES), "fragments": None, "band_mask": None}
     if len(lines.order):
-        width = max(int(np.floor(scene.line_width + 0.5)), 1)
+        width = line_width_px(scene.line_width)
         _, xy = segment_fragments(lines.vertices, lines.exact_ends, width, bits, (W, H))  # as the reference
         inside = (xy[:, 0] >= 0) & (xy[:, 0] < W) & (xy[:, 1] >= 0) & (xy[:, 1] < H)
         mask = np.zeros(W * H, bool)
