@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import ctypes
 import os
+import platform
+import resource
 import subprocess
 import sys
 import textwrap
@@ -58,6 +60,18 @@ class CrashTestRenderer:
 
     def close(self):
         pass
+
+
+class AllocatingRenderer(CrashTestRenderer):
+    """Reports the page faults of allocating, touching and freeing 4 MiB three times, inside the worker."""
+
+    def info(self):
+        faults = []
+        for _ in range(3):
+            before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+            np.ones(4 << 20, np.uint8)  # touched, then freed at once
+            faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
+        return {**super().info(), "notes": " ".join(map(str, faults))}
 
 
 def _renderer_path(cls):
@@ -148,6 +162,15 @@ def test_exit_and_bad_output_are_errors(worker):
     with pytest.raises(BackendError, match=r"shape \(2, 2, 3\)"):
         worker.render(_scene("garbage"))
     _assert_renders(worker)
+
+
+@pytest.mark.skipif(platform.libc_ver()[0] != "glibc", reason="glibc's allocator thresholds")
+def test_the_worker_reuses_freed_heap_memory_instead_of_faulting_in_fresh_pages():
+    # A fresh mapping per large allocation would fault in its 1024 pages every time (the worker renders into the
+    # shared block, so glibc never raised its threshold by itself): 230-460 faults per llvmpipe scene, measured.
+    with WorkerBackend(WorkerSpec(name="allocating", renderer=_renderer_path(AllocatingRenderer))) as backend:
+        first, *again = map(int, backend.describe().notes.split())
+    assert first >= 64 and max(again) < first / 8, (first, again)  # the first 4 MiB are new pages, the rest reused
 
 
 def test_a_renderer_that_cannot_start_is_an_error():
