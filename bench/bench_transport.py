@@ -26,6 +26,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from statistics import median
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
@@ -55,6 +56,19 @@ def cpu_seconds(pids=()) -> float:
                     total += int(f.read().split()[0]) / 1e9
         except OSError:
             return float("nan")
+    return total
+
+
+def minor_faults(pids=()) -> int:
+    """Minor page faults so far of this process and of processes `pids` (a fresh page touched, or a page mapped
+    again): what an allocator that hands back memory and maps it anew costs; -1 where there is no /proc."""
+    total = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    for pid in pids:
+        try:
+            with open(f"/proc/{pid}/stat") as f:
+                total += int(f.read().rsplit(")", 1)[1].split()[7])  # field 10, minflt
+        except OSError:
+            return -1
     return total
 
 
@@ -97,8 +111,8 @@ def side_by_side(name: str, cases, repeat: int) -> dict:
     """Run in a fresh process per backend (its PyOpenGL platform is process-wide): the backend's renderer built here
     directly and the same backend through its worker, rendering each scene alternately. Per case: best in-process
     and worker (wall, CPU) times, the best transport time (a worker render's wall time minus the renderer's own time
-    inside the worker, which the worker reports with each image), and what packing the scene's vertex data costs the
-    first time (a fresh, equal scene)."""
+    inside the worker, which the worker reports with each image), what packing the scene's vertex data costs the
+    first time (a fresh, equal scene), and the median minor page faults per scene of each path."""
     from glconform.backends.packed import pack_draws
     from glconform.backends.registry import open_backend
     backend = open_backend(name)
@@ -113,15 +127,24 @@ def side_by_side(name: str, cases, repeat: int) -> dict:
             fresh = random_scene(kind, size, count)  # equal to scene, but its arrays are not made yet
             t_pack = timed(lambda: pack_draws(fresh.draws))[0]
             renderer.render(scene), backend.render(scene)  # warm-up: context resize, shader compile, packing
-            transport = []
+            transport, faults_in, faults_out = [], [], []
+
+            def in_process():
+                faults = minor_faults()
+                times = measured(lambda: renderer.render(scene))
+                faults_in.append(minor_faults() - faults)
+                return times
 
             def through_worker():
-                times = measured(lambda: backend.render(scene), (backend._proc.pid,))
+                pids = (backend._proc.pid,)
+                faults = minor_faults(pids)
+                times = measured(lambda: backend.render(scene), pids)
+                faults_out.append(minor_faults(pids) - faults)
                 transport.append(times[0] - backend.last_render_seconds)
                 return times
-            inner, outer = alternate(lambda: measured(lambda: renderer.render(scene)), through_worker, repeat,
-                                     ROUNDS * repeat)
-            out[f"{kind}/{size}/{count}"] = (*best(inner), *best(outer), min(transport), t_pack, len(inner))
+            inner, outer = alternate(in_process, through_worker, repeat, ROUNDS * repeat)
+            out[f"{kind}/{size}/{count}"] = (*best(inner), *best(outer), min(transport), t_pack, len(inner),
+                                             median(faults_in), median(faults_out))
     finally:
         backend.close()
         renderer.close()
@@ -143,23 +166,27 @@ def report(quick: bool = False, repeat: int = 3, env: dict | None = None) -> Non
     print(f"\n== transport: GL backends in-process vs through their worker (best of up to {ROUNDS * repeat}, "
           f"alternating; target overhead <= {TARGET:.0%} at 1024^2 x 10k; {load()}) ==", flush=True)
     row("backend / scene", "in-process ms", "worker ms", "wall (w-in)/in", "CPU in ms", "CPU worker ms",
-        "CPU (w-in)/in", "target", "transport ms", "transport/in", "runs", "pack once ms")
+        "CPU (w-in)/in", "target", "transport ms", "transport/in", "runs", "pack once ms", "faults in",
+        "faults worker")
     for name in gl_backends():
         try:
             times = run_in_fresh_process(name, quick, repeat, env)
         except Exception as e:  # noqa: BLE001 - one backend failing must not hide the others
             row(name, "unavailable", str(e)[:60])
             continue
-        for key, (w_in, c_in, w_out, c_out, t_transport, t_pack, runs) in times.items():
+        for key, (w_in, c_in, w_out, c_out, t_transport, t_pack, runs, f_in, f_out) in times.items():
             row(f"{name} {key}", f"{w_in * 1e3:.1f}", f"{w_out * 1e3:.1f}", overhead(w_out, w_in),
                 f"{c_in * 1e3:.1f}", f"{c_out * 1e3:.1f}", overhead(c_out, c_in), f"<= {TARGET:.0%}",
-                f"{t_transport * 1e3:.2f}", f"{t_transport / w_in:.1%}", str(runs), f"{t_pack * 1e3:.1f}")
+                f"{t_transport * 1e3:.2f}", f"{t_transport / w_in:.1%}", str(runs), f"{t_pack * 1e3:.1f}",
+                f"{f_in:g}", f"{f_out:g}")
         print(f"  ({load()})", flush=True)
     print("(wall: best worker render against the best in-process render of the same renderer; CPU: the same for CPU\n"
           " time, this process and the worker, all threads; transport: a worker render's wall time minus the\n"
           " renderer's own time inside the worker (pipe, shared-memory copies, pickling the scene without its\n"
           " vertices); pack once: making a new scene's float64 vertex arrays, paid once per scene whichever\n"
-          " backends render it, in-process or not)")
+          " backends render it, in-process or not; faults: median minor page faults per scene, this process for\n"
+          " in-process, this process and the worker through it: fresh pages the allocators map and zero, which the\n"
+          " worker avoids by keeping freed heap memory, backends.worker.keep_heap_memory)")
 
 
 # ---------------------------------------------------------------------------------------------------- exec
