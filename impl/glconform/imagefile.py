@@ -24,9 +24,10 @@ def _oiio():
 
 
 def write_image(path: str | Path, image: np.ndarray, metadata: dict[str, str] | None = None,
-                batch: AtomicBatch | None = None) -> None:
+                batch: AtomicBatch | None = None, compression: int | None = None) -> None:
     """Write a (H, W, C) uint8 array with lower-left origin as a lossless PNG; metadata become PNG text chunks.
-    With a batch, the file is in place (and durable) when the batch commits."""
+    With a batch, the file is in place (and durable) when the batch commits. compression: the zlib level (0-9;
+    OpenImageIO's default when None); a lower level trades bytes for time, never pixels."""
     oiio = _oiio()
     path = Path(path)
     image = np.ascontiguousarray(image[::-1])
@@ -36,6 +37,8 @@ def write_image(path: str | Path, image: np.ndarray, metadata: dict[str, str] | 
     spec = oiio.ImageSpec(w, h, c, oiio.UINT8)
     for key, value in (metadata or {}).items():
         spec.attribute(key, str(value))
+    if compression is not None:
+        spec.attribute("png:compressionLevel", int(compression))
     # written under a temporary name and renamed (glconform.atomic), so a reader (or a second writer of the same
     # file) never sees half, and a full disk never leaves an empty or truncated PNG in place
     write = (batch.write_with if batch is not None else atomic_write_with)

@@ -38,6 +38,7 @@ from .repro import ReproError, repro_program, repro_target
 FILES_DIR = "_report"  # everything the report adds, kept apart from the run's own files
 STATIC_FILES = ("report.css", "report.js", "compare.js")
 CHANGE_COLOUR = (255, 23, 68)
+MAP_COMPRESSION = 1  # zlib level of the diagnostic maps the report draws: thousands per run, read once by a person
 
 
 def js_json(value) -> str:
@@ -177,7 +178,7 @@ def scene_detail(run: Run, n: int, r: SceneResult, out_dir: Path, files: Path, b
         elif expected.shape == actual.shape:
             heat, heat_max = heat_map(difference_magnitude(expected, actual))
             if heat_max > 0:
-                write_image(files / "img" / f"{n}-heat.png", heat, batch=batch)
+                write_image(files / "img" / f"{n}-heat.png", heat, batch=batch, compression=MAP_COMPRESSION)
                 images["heat"] = url_to(files / "img" / f"{n}-heat.png", out_dir)
         else:
             warnings.append(f"reference is {expected.shape[1]}x{expected.shape[0]}, actual is "
@@ -189,7 +190,8 @@ def scene_detail(run: Run, n: int, r: SceneResult, out_dir: Path, files: Path, b
         map_counts = category_counts(categories)
         if map_counts:
             base = expected if expected is not None else actual
-            write_image(files / "img" / f"{n}-categories.png", category_overlay(categories, base), batch=batch)
+            write_image(files / "img" / f"{n}-categories.png", category_overlay(categories, base), batch=batch,
+                        compression=MAP_COMPRESSION)
             images["categories"] = url_to(files / "img" / f"{n}-categories.png", out_dir)
     linked = scene_files is not None and r.scene_id in scene_files
     scene = run.scenes.get(r.scene_id) or {}
@@ -231,9 +233,9 @@ class Extras:
     def overlay(self, r: SceneResult, bits: int | None) -> str | None:
         """The URL of the geometry file of the result's scene, reference bits and tie band, written once per
         such triple (every backend at those bits shares it); None for identical passes, which have nothing to
-        look at, and for scenes the run did not record."""
-        if r.verdict == PASS and not r.counts:
-            return None
+        look at, for results without an image (skips, errors) and for scenes the run did not record."""
+        if (r.verdict == PASS and not r.counts) or not (r.images.get("expected") or r.images.get("actual")):
+            return None  # an identical pass, or a skip or error with no image to draw the geometry over
         band = r.tolerance.get("tie_band_px") if isinstance(r.tolerance, dict) else None
         key = (r.scene_id, bits or 8, band)
         if key not in self.geometry:
