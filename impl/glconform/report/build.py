@@ -339,9 +339,10 @@ def _write_scenes(run: Run, out_dir: Path, files: Path, batch: AtomicBatch) -> d
     scene_files = {}
     for k, (scene_id, scene) in enumerate(sorted(run.scenes.items())):
         path = files / "scenes" / f"{k}.json"
-        _write(batch, path, json.dumps(scene, separators=(",", ":")))
+        text = js_json(scene)  # encoded once: script-safe JSON is still JSON (results.json holds finite numbers)
+        _write(batch, path, text)
         _write(batch, files / "scenes" / f"{k}.js",
-               f"glconform.registerScene({js_json(url_to(path, out_dir))},{js_json(scene)});\n")
+               f"glconform.registerScene({js_json(url_to(path, out_dir))},{text});\n")
         scene_files[scene_id] = url_to(path, out_dir)
     return scene_files
 
