@@ -577,6 +577,22 @@ def test_detail_names_the_reference_and_backend_subpixel_bits_apart(tmp_path):
     assert detail["bits"] == {"reference": 8, "backend": 0}
 
 
+def test_geometry_overlay_of_a_lit_scene_is_its_lit_geometry():
+    """The overlay leaves lighting out (it changes colours only): its edges and segments are still the snapped
+    vertices of the lit scene as the reference's vertex pipeline produces them, clipped primitives included."""
+    from glconform.reference.geometry import window_primitives
+    from glconform.report.geometry import MAX_EDGES, _unique_edges, scene_geometry
+    from glconform.run import suite_scenes
+    lit = [s for s in suite_scenes() if s.lighting is not None]
+    assert lit
+    for scene in lit[::20]:
+        lines, tris, _ = window_primitives(scene, 8)
+        g = scene_geometry(scene, 8, 0.5)
+        assert g["edges"] == (_unique_edges(tris.vertices)[:MAX_EDGES] / 256).ravel().tolist()
+        assert g["segments"] == (lines.vertices.reshape(-1, 4)[:MAX_EDGES] / 256).ravel().tolist()
+        assert len(tris.vertices) + len(lines.vertices) > 0
+
+
 def test_geometry_overlay_is_the_reference_geometry():
     """By hand, 8x8 window, identity matrices (window = (ndc + 1) * 4): triangle (0,0) (4,0) (0,4); its edges each
     once; the tie band of 0.6 px holds the pixel centres within 0.6 px of an edge: row 0 x 0-3, column 0 y 0-3

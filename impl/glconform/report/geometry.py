@@ -7,6 +7,8 @@ the scene with the reference's own vertex pipeline, so the overlay is the geomet
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from ..compare.coverage import triangle_edges
@@ -45,7 +47,9 @@ def scene_geometry(scene: Scene, bits: int, band: float | None) -> dict:
     """The overlay data of one scene at the reference's subpixel bits: edges and segments (flat x0, y0, x1, y1 lists
     in window pixels, origin lower left), the diamond-exit fragment mask and the tie-band mask (packed planes,
     bottom-up rows)."""
-    lines, tris, _ = window_primitives(scene, bits)
+    # lighting gives vertices colours, never positions: clipping and snapping see the same vertices without it
+    # (GL 4.6 sections 12.2, 13.7), and the overlay draws positions only; lit scenes' lighting is half the cost
+    lines, tris, _ = window_primitives(dataclasses.replace(scene, lighting=None), bits)
     W, H = scene.width, scene.height
     edges = _unique_edges(tris.vertices)
     segments = lines.vertices.reshape(-1, 4)
