@@ -49,7 +49,8 @@ def scene_geometry(scene: Scene, bits: int, band: float | None) -> dict:
     bottom-up rows)."""
     # lighting gives vertices colours, never positions: clipping and snapping see the same vertices without it
     # (GL 4.6 sections 12.2, 13.7), and the overlay draws positions only; lit scenes' lighting is half the cost
-    lines, tris, _ = window_primitives(dataclasses.replace(scene, lighting=None), bits)
+    unlit = scene if scene.lighting is None else dataclasses.replace(scene, lighting=None)  # replace validates
+    lines, tris, _ = window_primitives(unlit, bits)
     W, H = scene.width, scene.height
     edges = _unique_edges(tris.vertices)
     segments = lines.vertices.reshape(-1, 4)
