@@ -252,7 +252,7 @@ def _evidence(case: _Case, alt: Alternative, image: np.ndarray, base: np.ndarray
     if (near & zone).sum() < 0.5 * zone.sum() or not zone.any():
         return None
     inner = case.judge(alt.scene, candidate, case.actual, case.tolerance, case.subpixel_bits, case.reference_bits,
-                       flip=False, causes=False)
+                       flip="never", causes=False)
     icats = inner.category_map.reshape(-1)
     ok = icats == CATEGORY_INDEX["match"]
     allowed = np.isin(icats, case.allowed_ids)

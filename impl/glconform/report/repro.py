@@ -321,7 +321,7 @@ def worst_pixel(scene: Scene, backend: str) -> tuple[int, int]:
         actual = check_image(opened.render(scene), scene, opened.name)
     finally:
         opened.close()
-    verdict = compare(scene, render(scene, bits, rule), actual, None, bits, flip=False).verdict
+    verdict = compare(scene, render(scene, bits, rule), actual, None, bits, flip="never").verdict
     if verdict.worst is not None:
         return verdict.worst.x, verdict.worst.y
     for f in verdict.findings:
