@@ -157,28 +157,6 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(pytest.mark.conformance)
 
 
-def _session_goldens(root: Path):
-    """A GoldenStore that reads each golden once per session: the backends of a scene share its few (bits, tie rule)
-    images, and the files do not change while the tests run (--glconform-update-references writes a scene's before
-    its first test reads them). A cached image is read-only, so nothing can change it for the next backend."""
-    from .run.golden import TIE_RULE, GoldenStore
-
-    class SessionGoldens(GoldenStore):
-        def __init__(self, root):
-            super().__init__(root)
-            self._loaded = {}
-
-        def load(self, scene, bits, tie_rule=TIE_RULE, content_hash=None):
-            key = (scene.id, bits, tie_rule)
-            if key not in self._loaded:
-                image = super().load(scene, bits, tie_rule, content_hash)  # checks the hash and the size once
-                image.flags.writeable = False
-                self._loaded[key] = image
-            return self._loaded[key]
-
-    return SessionGoldens(root)
-
-
 @dataclass
 class ConformanceSession:
     config: object
@@ -196,7 +174,9 @@ class ConformanceSession:
 
     def __post_init__(self):
         if self.references is not None:
-            self.store = _session_goldens(self.references)
+            from .run.golden import ReadOnceGoldenStore
+            # --glconform-update-references writes a scene's goldens before its first test reads them
+            self.store = ReadOnceGoldenStore(self.references)
 
     def scene_hash(self, scene) -> str:
         if scene.id not in self.hashes:
