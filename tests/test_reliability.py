@@ -277,7 +277,16 @@ def test_kill_9_of_a_worker_then_sigint_then_resume(tmp_path):
     from glconform.run.shard import Shard
     n_lines = len(Shard.parse("1/3").select(suite_scenes(["lines"])))
     assert n_lines >= 150
-    proc = _start_run(tmp_path, "--backend", "reference", "--backend", "dda", "--jobs", "2", "--shard", "1/3")
+    # paced backends (the reference, 40 ms a scene) so that the faults land while the run still has seconds to
+    # go however fast the machine or however loaded by other tests: the unpaced run ends within 2 s of the kill
+    plugin = tmp_path / "paced.py"
+    plugin.write_text("import time\nfrom glconform.backends.reference_backend import ReferenceBackend\n"
+                      "class Paced(ReferenceBackend):\n    def render(self, scene):\n        time.sleep(0.04)\n"
+                      "        return super().render(scene)\n"
+                      "def PacedA():\n    backend = Paced()\n    backend.name = 'paced-a'\n    return backend\n"
+                      "def PacedB():\n    backend = Paced()\n    backend.name = 'paced-b'\n    return backend\n")
+    proc = _start_run(tmp_path, "--backend", f"{plugin}:PacedA", "--backend", f"{plugin}:PacedB", "--jobs", "2",
+                      "--shard", "1/3")
     run_dir = tmp_path / "r"
     _wait_for_results(run_dir / RESULTS_LOG, 20, proc)
     workers = _pool_workers(proc)
