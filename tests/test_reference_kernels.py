@@ -11,7 +11,9 @@ import numpy as np
 import pytest
 from test_reference_lines import _special_points, oracle
 
+from glconform.compare.pixels import TriangleRaster
 from glconform.reference.renderer import render, render_by_fragments
+from glconform.reference.triangles import TIE_RULES, triangle_fragments
 from glconform.scene import Draw, Scene
 from glconform.scene.matrices import pixel_ortho
 from glconform.scene.model import DEPTH_FUNCS
@@ -143,3 +145,34 @@ def test_transform_in_blocks_gives_the_bits_of_one_product():
         matrix = rng.normal(0, 1, (4, 4))
         matrix[0, 1] = matrix[2, 3] = 0.0
         assert np.array_equal((points @ matrix.T).view(np.int64), transform(points, matrix).view(np.int64))
+
+
+@pytest.mark.parametrize("tie_rule", TIE_RULES)
+def test_the_comparators_triangle_walk_lists_what_triangle_fragments_lists(tie_rule):
+    # compare.pixels.TriangleRaster walks the kernels' row spans; triangles.triangle_fragments is the numpy form:
+    # the same fragments, order and float64 weights for any subset and any set of wanted pixels, on a grid where
+    # vertices land on pixel centres and edges (ties), triangles of both windings, slivers, zero-area triangles and
+    # triangles past the viewport
+    rng = np.random.default_rng(11)
+    bits, W, H = 4, 37, 29
+    s = 1 << bits
+    for trial in range(40):
+        n = int(rng.integers(1, 60))
+        v = rng.integers(-8 * s, 45 * s, (n, 3, 2))
+        on_grid = rng.random((n, 3)) < 0.5  # pixel centres: ties on shared edges and at vertices
+        v[on_grid] = (v[on_grid] // s) * s + s // 2
+        v[: n // 8, 2] = v[: n // 8, 1]  # zero area
+        raster = TriangleRaster(v, bits, W, H)
+        subset = np.sort(rng.choice(n, int(rng.integers(0, n + 1)), replace=False))
+        wanted = rng.random(W * H) < rng.choice([0.02, 0.3, 1.0])
+        t, xy, w = triangle_fragments(v[subset], bits, W, H, tie_rule)
+        got = raster.fragments(subset, tie_rule)
+        for a, b in zip(got, (t, xy, w)):
+            assert np.array_equal(a, b), trial
+        keep = wanted[xy[:, 1] * W + xy[:, 0]]
+        got = raster.fragments(subset, tie_rule, wanted)
+        for a, b in zip(got, (t[keep], xy[keep], w[keep])):
+            assert np.array_equal(a, b), trial
+        mask = np.zeros(W * H, bool)
+        mask[xy[:, 1] * W + xy[:, 0]] = True
+        assert np.array_equal(raster.footprint(subset, tie_rule), mask), trial

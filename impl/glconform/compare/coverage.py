@@ -127,10 +127,8 @@ def _neighbours(pids: np.ndarray, facts: PixelFacts, tris: Primitives, colours: 
     # top), moving one triangle's edge shows the one underneath, whose own edges may be far away
     w2 = tris.window[:, :, :2]
     over = unique(box_pairs(pids, w2.min(axis=1) - 1.0, w2.max(axis=1) + 1.0, W, H)[1])  # snapping moves < 1 px
-    t_in, xy_in, _ = raster.fragments(over)
-    pid_in = xy_in[:, 1] * W + xy_in[:, 0]
-    hold = want[pid_in]
-    pairs = unique(np.concatenate([near_keys, pid_in[hold] * n + over[t_in[hold]]]))
+    t_in, xy_in, _ = raster.fragments(over, wanted=want)
+    pairs = unique(np.concatenate([near_keys, (xy_in[:, 1] * W + xy_in[:, 0]) * n + over[t_in]]))
     pid, tri = pairs // n, pairs % n
     w = tris.window[tri, :, :2]
     c = np.stack([pid % W + 0.5, pid // W + 0.5], axis=1)

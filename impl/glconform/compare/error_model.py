@@ -501,12 +501,12 @@ def _fragment_sets(scene: Scene, lines: Primitives, tris: Primitives, layout, ra
         rules = (TIE_RULES if scene.blend != "none" else TIE_RULES[:1]) if kind == "tris" else (None,)
         for rule in rules:
             if kind == "tris":
-                index, xy, weights = raster.fragments(near, rule)
+                index, xy, weights = raster.fragments(near, rule, wanted)
                 index = near[index]
             else:
                 index, xy, weights = line_fragments(scene, prims, reference_bits)
-            keep = np.flatnonzero(wanted[xy[:, 1] * W + xy[:, 0]])
-            index, xy, weights = index[keep], xy[keep], weights[keep]
+                keep = np.flatnonzero(wanted[xy[:, 1] * W + xy[:, 0]])
+                index, xy, weights = index[keep], xy[keep], weights[keep]
             if len(index):
                 f = _fragment_values(scene, prims, table, flat, index, xy, weights, reference_bits, kind == "lines")
                 sets.setdefault(rule, []).append((f, *_widen(f, position, W + H)))

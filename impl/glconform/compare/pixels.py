@@ -17,7 +17,7 @@ import numpy as np
 from ..reference.framebuffer import to_unorm8
 from ..reference.geometry import Primitives
 from ..reference.lines import line_width_px, segment_fragments
-from ..reference.triangles import TIE_RULES, triangle_fragments
+from ..reference.triangles import TIE_RULES
 from ..scene import Scene
 from .keys import unique
 from .proximity import box_pairs
@@ -44,34 +44,48 @@ class PixelFacts:
 
 
 class TriangleRaster:
-    """The reference's fragments of one comparison's triangles ((n, 3, 2) snapped vertices), shared by the steps
-    that each ask for a subset of them: once a subset holds half the triangles, every triangle is rasterized once
-    per tie rule and subsets are read from that (the same arrays triangle_fragments gives for the subset: it
-    rasterizes each triangle on its own, in order)."""
+    """The reference's fragments of one comparison's triangles ((n, 3, 2) snapped vertices), for the steps that each
+    ask for a subset of them, often only at some pixels: the compiled walk (reference.kernels) of triangles.py's
+    exact row spans lists only those (the same arrays, in the same order, as triangle_fragments gives for the
+    subset, filtered to the pixels: the tests hold it to that)."""
 
     def __init__(self, vertices: np.ndarray, bits: int, width: int, height: int):
-        self.vertices, self.bits, self.width, self.height = vertices, bits, width, height
-        self._all: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self.vertices = np.ascontiguousarray(vertices, dtype=np.int64).reshape(-1, 3, 2)
+        self.bits, self.width, self.height = bits, width, height
 
     def holds(self, vertices: np.ndarray, bits: int) -> bool:
         return bits == self.bits and np.array_equal(vertices, self.vertices)
 
-    def fragments(self, subset: np.ndarray, tie_rule: str = TIE_RULES[0]
+    def fragments(self, subset: np.ndarray, tie_rule: str = TIE_RULES[0], wanted: np.ndarray | None = None
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """triangle_fragments(vertices[subset]) for sorted triangle indices `subset` (index into subset)."""
-        n = len(self.vertices)
-        subset = np.asarray(subset, np.int64)
-        if tie_rule not in self._all and 2 * len(subset) < n:
-            return triangle_fragments(self.vertices[subset], self.bits, self.width, self.height, tie_rule)
-        if tie_rule not in self._all:
-            self._all[tie_rule] = triangle_fragments(self.vertices, self.bits, self.width, self.height, tie_rule)
-        t, xy, w = self._all[tie_rule]
-        if len(subset) == n:
-            return t, xy, w
-        keep = np.zeros(n, bool)
-        keep[subset] = True
-        sel = np.flatnonzero(keep[t])
-        return (np.cumsum(keep) - 1)[t[sel]], xy[sel], w[sel]
+        """triangle_fragments(vertices[subset]) for triangle indices `subset` (index into subset), only at the
+        pixels where `wanted` ((N,) bool) is set when it is given."""
+        from ..reference import kernels  # numba: imported on first use, not with the package
+        subset = np.ascontiguousarray(subset, dtype=np.int64)
+        every = wanted is None
+        mask = np.zeros(1, bool) if every else np.ascontiguousarray(wanted, dtype=bool)
+        index, xy, edges = kernels.triangle_fragment_edges(self.vertices, subset, self.bits, self.width,
+                                                           self.height, _top_left(tie_rule), mask, every)
+        v = self.vertices[subset]
+        area = (v[:, 1, 0] - v[:, 0, 0]) * (v[:, 2, 1] - v[:, 0, 1]) - (v[:, 2, 0] - v[:, 0, 0]) * (v[:, 1, 1] - v[:, 0, 1])
+        weights = edges / np.abs(area)[index][:, None]  # triangle_fragments' division, the same float64 values
+        flip = area[index] < 0  # undo the reorientation: weights follow the caller's vertex order
+        weights[flip] = weights[flip][:, [0, 2, 1]]
+        return index, xy, weights
+
+    def footprint(self, subset: np.ndarray, tie_rule: str = TIE_RULES[0]) -> np.ndarray:
+        """(N,) bool: the pixels of fragments(subset, tie_rule), without listing them."""
+        from ..reference import kernels
+        mask = np.zeros(self.height * self.width, bool)
+        kernels.triangle_footprint(self.vertices, np.ascontiguousarray(subset, dtype=np.int64), self.bits, self.width,
+                                   self.height, _top_left(tie_rule), mask)
+        return mask
+
+
+def _top_left(tie_rule: str) -> bool:
+    if tie_rule not in TIE_RULES:
+        raise ValueError(f"tie_rule {tie_rule!r}; allowed values: {', '.join(TIE_RULES)}")
+    return tie_rule == TIE_RULES[0]
 
 
 class LineRaster:
@@ -133,13 +147,11 @@ def footprint(scene: Scene, lines: LineRaster | None, tris: Primitives, raster: 
         lo = np.floor(w.min(axis=1) - FOOTPRINT_MARGIN_PX - 0.5) + 0.5
         hi = np.ceil(w.max(axis=1) + FOOTPRINT_MARGIN_PX - 0.5) + 0.5
         subset = unique(box_pairs(np.flatnonzero(where), lo, hi, W, H)[1])
-    masks = []
-    for xy in (lines.in_view() if lines is not None else np.zeros((0, 2), np.int64),
-               raster.fragments(subset, tie_rule)[1]):
-        m = np.zeros(W * H, bool)
-        m[xy[:, 1] * W + xy[:, 0]] = True
-        masks.append(m)
-    return masks[0], masks[1]
+    line_mask = np.zeros(W * H, bool)
+    if lines is not None:
+        xy = lines.in_view()
+        line_mask[xy[:, 1] * W + xy[:, 0]] = True
+    return line_mask, raster.footprint(subset, tie_rule)
 
 
 def reference_coverage(scene: Scene, expected: np.ndarray, lines: LineRaster, tris: Primitives, raster: TriangleRaster,

@@ -99,6 +99,59 @@ def _normalized(w0, w1, w2, i0, i1, i2, perspective):
     return w0 / total, w1 / total, w2 / total
 
 
+@_inline
+def _triangle_setup(vertices, p, s, width, height, top_left, edges):
+    """triangles.triangle_fragments' integers of triangle p: its edge functions into edges ((3, 4): per edge,
+    opposite vertex e, of the counter-clockwise triangle, f at the bounding box's first centre, x step, y step,
+    need) and (x0, y0, rows, nx, area, cw): the clamped box's first pixel, its rows and columns (either may be <= 0),
+    twice the area (0: no fragments), whether the triangle was clockwise."""
+    h = s // 2
+    ax, ay = vertices[p, 0, 0], vertices[p, 0, 1]
+    bx, by = vertices[p, 1, 0], vertices[p, 1, 1]
+    cx, cy = vertices[p, 2, 0], vertices[p, 2, 1]
+    area = (bx - ax) * (cy - ay) - (cx - ax) * (by - ay)
+    cw = area < 0
+    if cw:  # orient counter-clockwise
+        bx, by, cx, cy = cx, cy, bx, by
+    area = abs(area)
+    x0 = max(_ceil_div(min(ax, bx, cx) - h, s), 0)
+    x1 = min((max(ax, bx, cx) - h) // s, width - 1)
+    y0 = max(_ceil_div(min(ay, by, cy) - h, s), 0)
+    y1 = min((max(ay, by, cy) - h) // s, height - 1)
+    for e in range(3):
+        if e == 0:
+            px, py, qx, qy = bx, by, cx, cy
+        elif e == 1:
+            px, py, qx, qy = cx, cy, ax, ay
+        else:
+            px, py, qx, qy = ax, ay, bx, by
+        dx, dy = qx - px, qy - py
+        edges[e, 0] = dx * ((y0 * s + h) - py) - dy * ((x0 * s + h) - px)
+        edges[e, 1] = -dy * s
+        edges[e, 2] = dx * s
+        owned = dy < 0 or (dy == 0 and (dx < 0 if top_left else dx > 0))  # triangles._owned
+        edges[e, 3] = 0 if owned else 1
+    return x0, y0, y1 - y0 + 1, x1 - x0 + 1, area, cw
+
+
+@_inline
+def _row_span(edges, frow, j, nx):
+    """triangles._inside_fragments: the accepted i of row j, [lo, hi], solved from f0 + j*sy + i*sx >= need; frow
+    ((3,)) receives each edge's f at the row's first pixel."""
+    lo, hi = np.int64(0), nx - 1
+    for e in range(3):
+        frow[e] = edges[e, 0] + j * edges[e, 2]
+        c = edges[e, 3] - frow[e]  # i * step >= c
+        st = edges[e, 1]
+        if st > 0:
+            lo = max(lo, _ceil_div(c, st))
+        elif st < 0:
+            hi = min(hi, c // st)
+        elif c > 0:
+            hi = -1
+    return lo, hi
+
+
 @_jit
 def draw_triangles(vertices, z, inv_w, attrs, flat, front, sequence, bits, top_left, perspective, smooth,
                    depth_test, depth_func, additive, image, zbuf):
@@ -106,53 +159,21 @@ def draw_triangles(vertices, z, inv_w, attrs, flat, front, sequence, bits, top_l
     ((H, W) int64 fixed-point depths): triangles.triangle_fragments' exact row spans, renderer._render_rows'
     colours and depths, framebuffer.compose's depth test and blending."""
     s = np.int64(1) << bits
-    h = s // 2
     height, width = image.shape[0], image.shape[1]
-    v = np.empty((3, 2), np.int64)
-    edges = np.empty((3, 4), np.int64)  # per edge (opposite vertex e): f at the box's first centre, x step, y step, need
+    edges = np.empty((3, 4), np.int64)
     frow = np.empty(3, np.int64)
     colour = np.empty((3, 4))
     for q in range(len(sequence)):
         p = sequence[q]
-        v[:] = vertices[p]
-        area = (v[1, 0] - v[0, 0]) * (v[2, 1] - v[0, 1]) - (v[2, 0] - v[0, 0]) * (v[1, 1] - v[0, 1])
-        cw = area < 0
-        if cw:  # orient counter-clockwise
-            for k in range(2):
-                v[1, k], v[2, k] = v[2, k], v[1, k]
-        area = abs(area)
+        x0, y0, rows, nx, area, cw = _triangle_setup(vertices, p, s, width, height, top_left, edges)
         if area == 0:
             continue
-        x0 = max(_ceil_div(min(v[0, 0], v[1, 0], v[2, 0]) - h, s), 0)
-        x1 = min((max(v[0, 0], v[1, 0], v[2, 0]) - h) // s, width - 1)
-        y0 = max(_ceil_div(min(v[0, 1], v[1, 1], v[2, 1]) - h, s), 0)
-        y1 = min((max(v[0, 1], v[1, 1], v[2, 1]) - h) // s, height - 1)
-        nx = x1 - x0 + 1
-        for e in range(3):
-            a, b = (e + 1) % 3, (e + 2) % 3
-            dx, dy = v[b, 0] - v[a, 0], v[b, 1] - v[a, 1]
-            edges[e, 0] = dx * ((y0 * s + h) - v[a, 1]) - dy * ((x0 * s + h) - v[a, 0])
-            edges[e, 1] = -dy * s
-            edges[e, 2] = dx * s
-            owned = dy < 0 or (dy == 0 and (dx < 0 if top_left else dx > 0))  # triangles._owned
-            edges[e, 3] = 0 if owned else 1
         side = 0 if front[p] else 4  # AttributeLayout.FRONT or BACK
         for k in range(3):
             for c in range(4):
                 colour[k, c] = attrs[p, k, side + c] if smooth else _unorm8(flat[p, side + c])
-        for j in range(y1 - y0 + 1):
-            # triangles._inside_fragments: the accepted i of row j solved from f0 + j*sy + i*sx >= need
-            lo, hi = np.int64(0), nx - 1
-            for e in range(3):
-                frow[e] = edges[e, 0] + j * edges[e, 2]
-                c = edges[e, 3] - frow[e]  # i * step >= c
-                st = edges[e, 1]
-                if st > 0:
-                    lo = max(lo, _ceil_div(c, st))
-                elif st < 0:
-                    hi = min(hi, c // st)
-                elif c > 0:
-                    hi = -1
+        for j in range(rows):
+            lo, hi = _row_span(edges, frow, j, nx)
             y = y0 + j
             for i in range(lo, hi + 1):
                 x = x0 + i
@@ -171,6 +192,63 @@ def draw_triangles(vertices, z, inv_w, attrs, flat, front, sequence, bits, top_l
                     value = _unorm8((colour[0, c] * q0 + colour[1, c] * q1) + colour[2, c] * q2) if smooth \
                         else np.int64(colour[0, c])
                     image[y, x, c] = _blend(image[y, x, c], value, additive)
+
+
+COUNT, LIST, MARK = range(3)  # what _walk_fragments does with each fragment
+
+
+@_jit
+def triangle_footprint(vertices, subset, bits, width, height, top_left, mask):
+    """Set mask ((H * W,) bool) at every fragment of triangles subset[0], subset[1], ... (triangle_fragments'
+    pixels, without listing them)."""
+    none = np.empty((0, 2), np.int64)
+    _walk_fragments(vertices, subset, bits, width, height, top_left, mask, True, MARK, none[:, 0], none, none, mask)
+
+
+@_jit
+def triangle_fragment_edges(vertices, subset, bits, width, height, top_left, wanted, every):
+    """The fragments of triangles subset[0], subset[1], ... in triangle_fragments' order (triangle by triangle, rows
+    up, x increasing), only those at pixels where wanted ((H * W,) bool) is set unless `every`: (position in subset,
+    x, y, (k, 3) edge functions of the counter-clockwise triangle). Two walks: count, then fill."""
+    none = np.empty((0, 2), np.int64)
+    count = _walk_fragments(vertices, subset, bits, width, height, top_left, wanted, every, COUNT,
+                            none[:, 0], none, none, wanted)
+    index = np.empty(count, np.int64)
+    xy = np.empty((count, 2), np.int64)
+    values = np.empty((count, 3), np.int64)
+    _walk_fragments(vertices, subset, bits, width, height, top_left, wanted, every, LIST, index, xy, values, wanted)
+    return index, xy, values
+
+
+@numba.njit(error_model="numpy", nogil=True)
+def _walk_fragments(vertices, subset, bits, width, height, top_left, wanted, every, mode, index, xy, values, mask):
+    """The walk of triangle_fragment_edges and triangle_footprint: the number of fragments (COUNT), written into
+    index, xy, values (LIST) or set in mask (MARK)."""
+    s = np.int64(1) << bits
+    edges = np.empty((3, 4), np.int64)
+    frow = np.empty(3, np.int64)
+    k = 0
+    for q in range(len(subset)):
+        x0, y0, rows, nx, area, _ = _triangle_setup(vertices, subset[q], s, width, height, top_left, edges)
+        if area == 0:
+            continue
+        for j in range(rows):
+            lo, hi = _row_span(edges, frow, j, nx)
+            if every and mode == COUNT:
+                k += max(hi - lo + 1, 0)
+                continue
+            row = (y0 + j) * width + x0  # never read past the row: lo >= 0, hi < nx
+            for i in range(lo, hi + 1):
+                if every or wanted[row + i]:
+                    if mode == MARK:
+                        mask[row + i] = True
+                    elif mode == LIST:
+                        index[k] = q
+                        xy[k, 0], xy[k, 1] = x0 + i, y0 + j
+                        for e in range(3):
+                            values[k, e] = frow[e] + i * edges[e, 1]
+                    k += 1
+    return k
 
 
 @_inline
