@@ -339,6 +339,41 @@ def test_an_interrupted_rebuild_leaves_the_previous_report_whole(run_dir, monkey
     assert not [p for p in run_dir.rglob("*") if p.name.endswith(".tmp")]
 
 
+def test_parts_made_in_worker_processes_give_the_same_report(run_dir, tmp_path, monkeypatch):
+    """jobs=2 with parts of one scene each: a spawned worker writes some parts, this process adopts its files and
+    commits them; the report has the same files with the same bytes as one made in this process alone."""
+    import glconform.atomic
+    import glconform.report.build as build
+    monkeypatch.setattr(build, "REPORT_PART_RESULTS", 1)
+    assert len(build.scene_parts(load_run(run_dir), 2)) == 6  # the seven results' six scenes
+    build_report(run_dir, tmp_path / "alone", jobs=1)
+    adopted, real = [], glconform.atomic.AtomicBatch.adopt
+    monkeypatch.setattr(glconform.atomic.AtomicBatch, "adopt",
+                        lambda self, pending: (adopted.append(len(pending)), real(self, pending)))
+    build_report(run_dir, tmp_path / "shared", jobs=2)
+    assert adopted and sum(adopted) > 0  # files came from the worker
+    alone, shared = (_report_files(tmp_path / name) for name in ("alone", "shared"))
+    assert sorted(alone) == sorted(shared) and all(alone[k] == shared[k] for k in alone)
+    assert not [p for p in tmp_path.rglob("*") if p.name.endswith(".tmp")]
+
+
+def test_an_interrupted_build_with_workers_leaves_the_previous_report_whole(run_dir, monkeypatch):
+    """Ctrl-C in this process while a worker holds a part: the worker's files are removed with this process's
+    own, the previous report stays as it was."""
+    import glconform.report.build as build
+    monkeypatch.setattr(build, "REPORT_PART_RESULTS", 1)
+    build_report(run_dir)
+    before = _report_files(run_dir)
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(build, "scene_detail", interrupted)  # in this process only: the worker has the real one
+    with pytest.raises(KeyboardInterrupt):
+        build_report(run_dir, jobs=2)
+    assert _report_files(run_dir) == before
+    assert not [p for p in run_dir.rglob("*") if p.name.endswith(".tmp")]
+
+
 def test_a_first_build_that_fails_leaves_no_report_file(run_dir, monkeypatch):
     import glconform.report.build as build
 

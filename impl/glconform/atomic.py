@@ -186,6 +186,22 @@ class AtomicBatch:
             sync_directories(directories)  # the renames made durable
         return renamed
 
+    def detach(self) -> dict[Path, Path]:
+        """Hand the written, not yet committed files (destination -> temporary file) to another batch, which
+        adopt()s them (a worker process writes, the batch of the process that started it commits); this batch is
+        empty after."""
+        pending, self._pending = self._pending, {}
+        return pending
+
+    def adopt(self, pending: dict[Path, Path]) -> None:
+        """Take over the files another batch detach()ed, as if written here (in their order, after ours)."""
+        for dest, tmp in pending.items():
+            old = self._pending.pop(dest, None)
+            if old is not None and old != tmp:
+                with contextlib.suppress(OSError):
+                    old.unlink()
+            self._pending[Path(dest)] = Path(tmp)
+
     def discard(self) -> None:
         """Remove every temporary file; no destination is touched."""
         pending, self._pending = self._pending, {}

@@ -114,7 +114,7 @@ def _cmd_report(args) -> int:
                 return 2
             page = build_history([Path(r) for r in args.runs], Path(args.out))
         else:
-            page = build_report(Path(args.runs[0]), Path(args.out) if args.out else None)
+            page = build_report(Path(args.runs[0]), Path(args.out) if args.out else None, jobs=os.cpu_count() or 1)
     except ReportError as e:
         print(f"glconform: {e}", file=sys.stderr)
         return 2
@@ -175,7 +175,7 @@ def _cmd_run(args) -> int:
               f"{run_dir} (report {index}); finish it with: glconform run --resume {run_dir}", file=sys.stderr)
         return 130
     from .report import build_report
-    index = build_report(run_dir, scenes=by_id)  # the scenes results.json was just written from
+    index = build_report(run_dir, scenes=by_id, jobs=args.jobs)  # the scenes results.json was just written from
     lines = [f"shard {shard}: {len(scenes)} scene(s); merge the shards with: glconform merge OUT RUN..."] \
         if shard is not None else []
     lines.append("references: " + (f"golden images from {references}" if references else "rendered live"))
@@ -213,7 +213,7 @@ def _cmd_merge(args) -> int:
     from .report import build_report
     from .run.merge import merge_runs
     results = merge_runs(Path(args.out), [Path(r) for r in args.runs])
-    index = build_report(Path(args.out))
+    index = build_report(Path(args.out), jobs=os.cpu_count() or 1)
     print(f"{results}: merged {len(args.runs)} run(s)")
     print(f"report: {Path(index).resolve()}")
     return 0

@@ -11,6 +11,7 @@ prefixed `--glconform-`; short aliases are added only where no other plugin took
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -309,4 +310,4 @@ def _merge_parts(report_dir: Path, parts: list[Path]) -> None:
     scenes = {s.id: s for family in {r.family for r in results} for s in _scenes_for(family) if s.id in scene_ids}
     RunWriter(report_dir).finish(report_dir.name, list(backends.values()), results, scenes)
     from .report import build_report
-    build_report(report_dir)
+    build_report(report_dir, jobs=os.cpu_count() or 1)

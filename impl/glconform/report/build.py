@@ -11,10 +11,13 @@ is removed. A build that fails or is interrupted changes nothing: the previous r
 
 from __future__ import annotations
 
+import collections
+import contextlib
 import json
 import math
 import os
 import shlex
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from urllib.parse import quote, urlencode
@@ -216,10 +219,15 @@ class Extras:
     """The per-scene parts of a result's detail that need the scene itself: the geometry overlay (one per scene,
     reference bits and tie band) and the repro program (for results of Mesa backends that differ)."""
 
-    def __init__(self, run: Run, out_dir: Path, files: Path, batch: AtomicBatch, scenes: dict | None = None):
+    def __init__(self, run: Run, out_dir: Path, files: Path, batch: AtomicBatch, scenes: dict | None,
+                 scene_numbers: dict[str, int]):
+        """scene_numbers: scene id -> its number in the report, which names its geometry files (the same files
+        whichever process writes them)."""
         self.run, self.out_dir, self.files, self.batch = run, out_dir, files, batch
         self.scenes: dict[str, object] = dict(scenes or {})
+        self.scene_numbers = scene_numbers
         self.geometry: dict[tuple, str | None] = {}
+        self._per_scene: dict[str, int] = {}  # geometry files written per scene
 
     def scene(self, scene_id: str):
         if scene_id not in self.scenes:
@@ -243,7 +251,8 @@ class Extras:
             if scene is None:
                 self.geometry[key] = None
             else:
-                path = self.files / "geometry" / f"{len(self.geometry)}.js"
+                number = self._per_scene[r.scene_id] = self._per_scene.get(r.scene_id, -1) + 1
+                path = self.files / "geometry" / f"{self.scene_numbers[r.scene_id]}-{number}.js"
                 url = url_to(path, self.out_dir)
                 _write(self.batch, path, f"glconform.registerGeometry({js_json(url)},"
                                          f"{js_json(scene_geometry(scene, bits or 8, band))});\n")
@@ -298,39 +307,151 @@ def page_context(run: Run) -> dict:
             "rules": sorted({f.get("rule", "") for r in run.results for f in r.findings if f.get("rule")})}
 
 
-def build_report(run_dir: Path, out_dir: Path | None = None, scenes: dict | None = None) -> Path:
+REPORT_PART_RESULTS = 250  # results, at least, in a part of a report's per-result files made side by side
+PARTS_PER_JOB = 6  # parts per process: the processes finish close together
+
+
+@dataclass
+class ReportPlace:
+    """Where a report's files go and what every result links to: its folder (out_dir), its own files' folder
+    (files), the scenes' JSON (scene id -> URL) and the scenes' numbers (scene id -> number)."""
+    out_dir: Path
+    files: Path
+    scene_files: dict[str, str]
+    scene_numbers: dict[str, int]
+
+
+def build_report(run_dir: Path, out_dir: Path | None = None, scenes: dict | None = None,
+                 jobs: int = 1) -> Path:
     """Build the HTML report of a run (a directory holding results.json, or that file); returns index.html.
     The report goes into the run directory unless out_dir is given. scenes: the Scene objects the run's
     results.json recorded, by id, when the caller has them (the run that just wrote it): they spare parsing the
-    recorded scenes again."""
+    recorded scenes again. jobs: processes that make the per-result files side by side, each given at least
+    REPORT_PART_RESULTS results (the commands pass one per CPU; a script that passes more than 1 needs the
+    `if __name__ == "__main__":` guard of Python's spawned processes); the files are the same either way."""
     run = load_run(run_dir)
     out_dir = Path(out_dir) if out_dir is not None else run.run_dir
     out_dir.mkdir(parents=True, exist_ok=True)
     files = out_dir / FILES_DIR
     with AtomicBatch() as batch:  # a failure or Ctrl-C discards it: the previous report stays
         _copy_static(files / "static", batch)
-        scene_files = _write_scenes(run, out_dir, files, batch)
-        extras = Extras(run, out_dir, files, batch, scenes)
-        run_images = RunImages(run)
-        # scene by scene (every backend's result of a scene together), so each image is read once
-        for n in sorted(range(len(run.results)), key=lambda k: run.results[k].scene_id):
-            r = run.results[n]
-            detail = scene_detail(run, n, r, out_dir, files, batch, run_images, scene_files)
-            detail["geometry_file"] = extras.overlay(r, detail["bits"]["reference"])
-            detail["repro"], detail["repro_command"] = extras.repro(n, r, scene_files.get(r.scene_id))
-            detail["backend_info"] = next((b for b in run.backends if b["name"] == r.backend), {"name": r.backend})
-            _write(batch, files / "data" / f"{n}.js", f"glconform.registerDetail({n},{js_json(detail)});\n")
-        index = report_index(run)
-        index["category_colours"] = {name: hex_colour(CATEGORY_COLOURS[name]) for name in CATEGORIES}
-        index["heat_gradient"] = heat_gradient()
-        index["heat_floor"] = HEAT_FLOOR
-        # pixels in these categories do not fail a scene: "next worst pixel" visits them after the failing ones
-        index["lenient_categories"] = [CATEGORY_INDEX["match"], CATEGORY_INDEX["diamond-exit: allowed"]]
-        _write(batch, files / "index.js", f"glconform.registerIndex({js_json(index)});\n")
-        page = out_dir / "index.html"
-        _write(batch, page, _environment().get_template("index.html").render(**page_context(run)))  # last
-        _publish(batch, files)
-    return page
+        place = ReportPlace(out_dir, files, _write_scenes(run, out_dir, files, batch),
+                            {sid: k for k, sid in enumerate(sorted(run.scenes))})
+        _write_parts(run, scene_parts(run, jobs), place, scenes, batch, jobs - 1)
+        _write_index(run, out_dir, files, batch)
+    return out_dir / "index.html"
+
+
+def _write_index(run: Run, out_dir: Path, files: Path, batch: AtomicBatch) -> None:
+    """The page's index (index.js) and the page itself, last, then the batch committed (_publish)."""
+    index = report_index(run)
+    index["category_colours"] = {name: hex_colour(CATEGORY_COLOURS[name]) for name in CATEGORIES}
+    index["heat_gradient"] = heat_gradient()
+    index["heat_floor"] = HEAT_FLOOR
+    # pixels in these categories do not fail a scene: "next worst pixel" visits them after the failing ones
+    index["lenient_categories"] = [CATEGORY_INDEX["match"], CATEGORY_INDEX["diamond-exit: allowed"]]
+    _write(batch, files / "index.js", f"glconform.registerIndex({js_json(index)});\n")
+    _write(batch, out_dir / "index.html", _environment().get_template("index.html").render(**page_context(run)))
+    _publish(batch, files)
+
+
+def scene_parts(run: Run, jobs: int) -> list[list[int]]:
+    """The results' numbers in scene order (every backend's result of a scene together, so each image is read
+    once), cut at scene boundaries into parts of at least REPORT_PART_RESULTS results: one part for one job, else
+    PARTS_PER_JOB parts per job (taken as each process is free, so a process that starts late takes fewer)."""
+    order = sorted(range(len(run.results)), key=lambda k: run.results[k].scene_id)
+    count = max(1, min(jobs * PARTS_PER_JOB if jobs > 1 else 1, len(order) // REPORT_PART_RESULTS))
+    parts, start = [], 0
+    for k in range(1, count + 1):
+        cut = k * len(order) // count
+        while 0 < cut < len(order) and run.results[order[cut]].scene_id == run.results[order[cut - 1]].scene_id:
+            cut += 1
+        if cut > start:
+            parts.append(order[start:cut])
+            start = cut
+    return parts
+
+
+def _write_parts(run: Run, parts: list[list[int]], place: ReportPlace, scenes: dict | None, batch: AtomicBatch,
+                 workers: int) -> None:
+    """The per-result files of every part. With several parts, `workers` processes (spawned: this process may
+    hold GL or thread state that a fork would copy) take parts from the front while this one takes them from the
+    back; the files a worker wrote are adopted by this batch. A part whose worker cannot start or dies is made
+    here."""
+    todo = collections.deque(parts)
+    if len(todo) <= 1 or workers < 1:
+        while todo:
+            _write_here(run, todo.popleft(), place, scenes, batch)
+        return
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        running: dict = {}
+        try:
+            _take_parts(run, todo, running, pool, place, scenes, batch, workers)
+        except BaseException:  # the files of parts still in flight go into the batch, which discards them
+            for future in running:
+                with contextlib.suppress(BaseException):
+                    batch.adopt(future.result())
+            raise
+
+
+def _take_parts(run: Run, todo: collections.deque, running: dict, pool, place: ReportPlace, scenes: dict | None,
+                batch: AtomicBatch, workers: int) -> None:
+    from concurrent.futures import FIRST_COMPLETED, wait
+    from concurrent.futures.process import BrokenProcessPool
+    while todo or running:
+        while todo and len(running) < workers:  # one part in flight per worker
+            part = todo.popleft()
+            try:
+                running[pool.submit(_write_part, *_part_arguments(run, part, place, scenes))] = part
+            except BrokenProcessPool:
+                _write_here(run, part, place, scenes, batch)
+        if todo:
+            _write_here(run, todo.pop(), place, scenes, batch)
+        done = [f for f in running if f.done()] if todo else wait(running, return_when=FIRST_COMPLETED)[0]
+        for future in done:
+            part = running.pop(future)
+            try:
+                batch.adopt(future.result())
+            except BrokenProcessPool:
+                _write_here(run, part, place, scenes, batch)
+
+
+def _write_here(run: Run, part: list[int], place: ReportPlace, scenes: dict | None, batch: AtomicBatch) -> None:
+    _write_results(run, part, [run.results[n] for n in part], place, scenes, batch)
+
+
+def _part_arguments(run: Run, part: list[int], place: ReportPlace, scenes: dict | None) -> tuple:
+    """What a worker needs of the run for one part: its results and scenes only (pickled to the worker)."""
+    results = [run.results[n] for n in part]
+    ids = {r.scene_id for r in results}
+    own = Run(run.run_dir, run.run_id, run.created, run.backends, [],
+              {sid: run.scenes[sid] for sid in ids if sid in run.scenes})
+    return own, part, results, place, {sid: scenes[sid] for sid in ids if sid in scenes} if scenes else None
+
+
+def _write_part(run: Run, numbers: list[int], results: list[SceneResult], place: ReportPlace,
+                scenes: dict | None) -> dict[Path, Path]:
+    """_write_results in a worker process: the files written (destination -> temporary file), for the batch of
+    the process that builds the report to commit; an error removes them."""
+    with AtomicBatch() as batch:
+        _write_results(run, numbers, results, place, scenes, batch)
+        return batch.detach()
+
+
+def _write_results(run: Run, numbers: list[int], results: list[SceneResult], place: ReportPlace,
+                   scenes: dict | None, batch: AtomicBatch) -> None:
+    """Each result's data file (its detail, scene_detail) with its heat map, category overlay, geometry and
+    repro program; results[i] is result numbers[i] of the run."""
+    extras = Extras(run, place.out_dir, place.files, batch, scenes, place.scene_numbers)
+    run_images = RunImages(run)
+    for n, r in zip(numbers, results):
+        detail = scene_detail(run, n, r, place.out_dir, place.files, batch, run_images, place.scene_files)
+        detail["geometry_file"] = extras.overlay(r, detail["bits"]["reference"])
+        detail["repro"], detail["repro_command"] = extras.repro(n, r, place.scene_files.get(r.scene_id))
+        detail["backend_info"] = next((b for b in run.backends if b["name"] == r.backend), {"name": r.backend})
+        _write(batch, place.files / "data" / f"{n}.js", f"glconform.registerDetail({n},{js_json(detail)});\n")
 
 
 def _write_scenes(run: Run, out_dir: Path, files: Path, batch: AtomicBatch) -> dict[str, str]:
