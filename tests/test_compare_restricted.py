@@ -11,7 +11,7 @@ import pytest
 from glconform.compare import compare
 from glconform.compare.error_model import pixel_bounds
 from glconform.compare.pixels import TriangleRaster
-from glconform.compare.proximity import TILE, near_any, near_points
+from glconform.compare.proximity import TILE, near_any, near_points, segment_neighbourhood, segments_near_segments
 from glconform.compare.verdict import FAIL, PASS
 from glconform.reference import render
 from glconform.reference.geometry import window_primitives
@@ -173,3 +173,93 @@ def test_a_missing_fragment_among_many_segments_is_judged_on_its_own_segment():
         assert result.category_map[row, x] == 2 and int(np.count_nonzero(result.category_map)) == 1
         rule1 = [f for f in result.verdict.findings if f.rule == "rule 1"]
         assert [f.primitives for f in rule1] == [((0, k),)] and rule1[0].reference_pixels == ((x, row),)
+
+
+def test_segments_near_segments_is_the_pairwise_distance():
+    """Against the distance from points sampled densely along each chosen segment to every segment (the clamped
+    projection, written out here): at most 0.03 px over the true distance; crossings at 0."""
+    rng = np.random.default_rng(5)
+    p0, p1 = rng.uniform(0, 60, (80, 2)), rng.uniform(0, 60, (80, 2))
+    p1[:5] = p0[:5]  # points
+    chosen = np.array([3, 17, 40])
+    t = np.linspace(0, 1, 2001)
+    c = (p0[chosen, None, :] + t[None, :, None] * (p1 - p0)[chosen, None, :]).reshape(-1, 1, 2)  # (6003, 1, 2)
+    d = (p1 - p0)[None]
+    u = np.clip(((c - p0[None]) * d).sum(axis=2) / np.maximum((d * d).sum(axis=2), 1e-300), 0.0, 1.0)
+    dense = np.hypot(*(c - p0[None] - u[..., None] * d).transpose(2, 0, 1)).min(axis=0)  # (80,)
+    for radius in (0.5, 3.0, 7.0):
+        got = segments_near_segments(p0, p1, chosen, radius)
+        assert np.all(got[dense <= radius]) and not np.any(got[dense > radius + 0.05]), radius
+        assert np.all(got[chosen])
+
+
+def _random_lines(rng, size, count, mode, width):
+    pts = (rng.uniform(0, size, (count, 1, 2)) + rng.uniform(-size / 6, size / 6, (count, 2, 2))).reshape(-1, 2)
+    if mode == "line_strip":
+        pts = np.cumsum(rng.uniform(-size / 8, size / 8, (count, 2)), axis=0) + size / 2
+    far = rng.random(len(pts)) < 0.03  # some clipped, some beyond the guard band
+    pts[far] = (pts[far] - size / 2) * rng.choice([3.0, 1e7], far.sum())[:, None] + size / 2
+    colours = rng.uniform(0.1, 1, (len(pts), 4))
+    colours[:, 3] = 1
+    return Scene(id="lines/random", width=size, height=size, projection=pixel_ortho(size, size), line_width=width,
+                 draws=(Draw(mode, tuple(p(x, y) for x, y in pts), tuple(map(tuple, colours.tolist()))),))
+
+
+def test_a_local_difference_is_judged_on_the_segments_near_it_as_on_all_of_them(monkeypatch):
+    """The line rules over the segments near the differing pixels only (compare.lines._restricted) give what they
+    give over every segment: verdict, counts, findings (segments named by their index in the scene) and the
+    category map, for damaged boxes and moved fragments in scenes of a few hundred segments."""
+    import glconform.compare.lines as lines
+    from glconform.classic import BresenhamBackend
+    rng = np.random.default_rng(11)
+    used = []
+    real = lines._restricted
+
+    def restricted(ctx, asked, checked):
+        """Also checks what the restriction rests on: every segment with a candidate at an asked pixel (within
+        capture reach of it) or a diamond-exit fragment there is kept."""
+        out = real(ctx, asked, checked)
+        used.append(out is not ctx)
+        if out is not ctx:
+            reach = lines.CAPTURE_PX + (ctx.width - 1) / 2
+            v0, v1 = ctx.lines.vertices[:, 0] / ctx.s, ctx.lines.vertices[:, 1] / ctx.s
+            near = segment_neighbourhood(v0, v1, reach, ctx.W, ctx.H, asked)[0]
+            wanted = np.union1d(near, ctx.seg_e[ctx.use_e & asked[ctx.pid_e]])
+            assert np.all(np.isin(wanted, out.segment_ids))
+        return out
+    monkeypatch.setattr(lines, "_restricted", restricted)
+    for trial in range(12):
+        size, mode, width = (128, 256)[trial % 2], ("lines", "line_strip")[trial // 2 % 2], (1.0, 1.0, 2.0)[trial % 3]
+        scene = _random_lines(rng, size, int(rng.integers(60, 300)), mode, width)
+        expected = render(scene)
+        x, y = rng.integers(0, size - 24, 2)
+        actual = expected.copy()
+        if trial % 3 == 1:  # Bresenham's pixels in a 24 px box: rule 1 and 2 deviations among many segments
+            actual[y:y + 24, x:x + 24] = BresenhamBackend().render(scene)[y:y + 24, x:x + 24]
+        else:
+            actual[y:y + 12, x:x + 12, trial % 3] ^= 0x5a
+        judged = []
+        for share in (-1.0, lines.RESTRICT_BELOW):  # never restricted, then as compare() runs
+            monkeypatch.setattr(lines, "RESTRICT_BELOW", share)
+            c = compare(scene, expected, actual, flip="never")
+            judged.append((c.verdict.verdict, c.verdict.message, c.verdict.counts,
+                           [(f.category, f.rule, f.message, f.pixels, f.primitives) for f in c.verdict.findings],
+                           c.category_map.tobytes()))
+        assert judged[0] == judged[1], trial
+    assert sum(used) >= 6  # most of them were judged on part of their segments
+
+
+def test_a_finding_of_a_restricted_context_names_the_segment_by_its_index_in_the_scene():
+    # forty x-major segments 6 px apart; a missing inner fragment of segment 30 is judged among its neighbours only
+    ends = [(p(2.2, 6 * k + 3.4), p(120.2, 6 * k + 3.4)) for k in range(40)]
+    size = 256
+    scene = Scene(id="lines/forty", width=size, height=size, projection=pixel_ortho(size, size),
+                  draws=(Draw(mode="lines", positions=tuple(v for e in ends for v in e), colors=(RED,) * 80),))
+    expected = render(scene)
+    actual = expected.copy()
+    actual[6 * 30 + 3, 60] = CLEAR
+    result = compare(scene, expected, actual, flip="never")
+    assert result.verdict.counts == {"diamond-exit: violation": 1}
+    rule1 = [f for f in result.verdict.findings if f.rule == "rule 1"]
+    assert len(rule1) == 1 and rule1[0].message.startswith("rule 1: segment 30 (draw 0, primitive 30: ")
+    assert rule1[0].reference_pixels == ((60, 183),)

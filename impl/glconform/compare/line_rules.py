@@ -86,6 +86,7 @@ class LineContext:
     joints: tuple | None = None     # (i, j) segments meeting head to tail, running the same way (see joints)
     notes: list[str] = field(default_factory=list)
     failed: set = field(default_factory=set)  # segments that break rule 1, 2 or 3
+    segment_ids: np.ndarray | None = None  # each segment's index in the scene (a context of some of them only)
 
     def __post_init__(self):
         self.violation = np.zeros(self.W * self.H, bool)
@@ -120,11 +121,16 @@ class LineContext:
         pids = np.asarray(pids, np.int64)
         self.violation[pids[self.line_diff[pids]]] = True
 
+    def number(self, i: int) -> int:
+        """Segment i's index in the scene (what findings call it)."""
+        return i if self.segment_ids is None else int(self.segment_ids[i])
+
     def name(self, i: int) -> str:
         a = self.lines.vertices[i, 0] / self.s
         b = self.lines.vertices[i, 1] / self.s
-        return (f"segment {i} (draw {int(self.lines.draw_index[i])}, primitive {int(self.lines.primitive_index[i])}: "
-                f"({a[0]:.2f}, {a[1]:.2f}) -> ({b[0]:.2f}, {b[1]:.2f}), {'x' if self.x_major[i] else 'y'}-major)")
+        return (f"segment {self.number(i)} (draw {int(self.lines.draw_index[i])}, "
+                f"primitive {int(self.lines.primitive_index[i])}: ({a[0]:.2f}, {a[1]:.2f}) -> "
+                f"({b[0]:.2f}, {b[1]:.2f}), {'x' if self.x_major[i] else 'y'}-major)")
 
     def prim(self, i: int) -> tuple[tuple[int, int], ...]:
         return ((int(self.lines.draw_index[i]), int(self.lines.primitive_index[i])),)
@@ -510,7 +516,7 @@ def rule4_joints(ctx: LineContext) -> list[Finding]:
         axis = "column" if mj == 0 else "row"
         prims = ctx.prim(i) + ctx.prim(j)
         joint = ctx.lines.vertices[i, 1] / ctx.s
-        where = f"segments {i} and {j} at their shared endpoint ({joint[0]:.2f}, {joint[1]:.2f})"
+        where = f"segments {ctx.number(i)} and {ctx.number(j)} at their shared endpoint ({joint[0]:.2f}, {joint[1]:.2f})"
         m_joint = int(np.floor(joint[mj]))
         pid_i, xy_i, _ = ctx.frags_of(i)
         pid_j, xy_j, _ = ctx.frags_of(j)

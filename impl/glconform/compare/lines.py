@@ -35,7 +35,7 @@ from .line_rules import ALLOWED, VIOLATION  # noqa: F401 (the line categories, r
 from .line_rules import ExpectedGroups, LineContext, fits_segment
 from .keys import unique
 from .pixels import LineRaster, PixelFacts, hit_counts
-from .proximity import near_points, segment_neighbourhood
+from .proximity import near_points, segment_neighbourhood, segments_near_segments
 from .verdict import Finding
 
 CAPTURE_PX = 3.0      # a fragment further than this from every segment is not a line fragment: "coverage"
@@ -108,15 +108,16 @@ def _candidates(ctx: LineContext, relevant: np.ndarray) -> _Candidates:
     return _Candidates(cs, cp, cd, expecting, inner, first, rank, fits)
 
 
-def _asked(ctx: LineContext, relevant: np.ndarray) -> np.ndarray:
-    """(N,) bool: the relevant pixels whose candidates the rules can read. A segment the rules check (touched) is
-    within capture reach of a differing pixel or expects one; the rules read its pixels, those of the segments it
-    meets at a joint (rule 4), and at each such pixel every segment within reach (who takes the pixel). So the
-    pixels within reach of those segments, and the differing ones, are enough; where those segments are most of
-    them, every relevant pixel is asked (one walk instead of two). With additive blending a pixel's spare hits
-    depend on the columns of the segments holding it, and those on theirs (_spare_hits): every pixel is asked."""
+def _asked(ctx: LineContext, relevant: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """((N,) bool: the relevant pixels whose candidates the rules can read, the segments those are read for, or
+    None for every one). A segment the rules check (touched) is within capture reach of a differing pixel or
+    expects one; the rules read its pixels, those of the segments it meets at a joint (rule 4), and at each such
+    pixel every segment within reach (who takes the pixel). So the pixels within reach of those segments, and the
+    differing ones, are enough; where those segments are most of them, every relevant pixel is asked (one walk
+    instead of two). With additive blending a pixel's spare hits depend on the columns of the segments holding
+    it, and those on theirs (_spare_hits): every pixel is asked."""
     if ctx.additive:
-        return relevant
+        return relevant, None
     W, H = ctx.W, ctx.H
     capture = CAPTURE_PX + (ctx.width - 1) / 2
     v0, v1 = ctx.lines.vertices[:, 0] / ctx.s, ctx.lines.vertices[:, 1] / ctx.s
@@ -131,11 +132,38 @@ def _asked(ctx: LineContext, relevant: np.ndarray) -> np.ndarray:
     partner[ii[checked[jj]]] = True
     segments = np.flatnonzero(checked | partner)
     if 2 * len(segments) >= ctx.n_seg:
-        return relevant
+        return relevant, None
     _, x, y, _ = segment_neighbourhood(v0[segments], v1[segments], capture, W, H, relevant)
     asked = differing.copy()
     asked[y * W + x] = True
-    return asked
+    return asked, segments
+
+
+RESTRICT_BELOW = 0.25  # a context keeps only the segments near the checked ones when those are this share or fewer
+
+
+def _restricted(ctx: LineContext, asked: np.ndarray, checked: np.ndarray | None) -> LineContext:
+    """The context of the segments the rules can read, when the checked segments (_asked) are a small part of the
+    scene: every segment within capture reach of an asked pixel or expecting one is within twice the reach of a
+    checked segment (an asked pixel is within reach of one, or differs, and then a segment near it is checked), so
+    the segments within that distance (segments_near_segments) hold every candidate at the asked pixels and every
+    diamond-exit fragment there. The others are left out, with their fragments and groups; the rules see the same
+    candidates and name segments by their index in the scene (LineContext.segment_ids). Otherwise ctx itself."""
+    if checked is None or len(checked) > RESTRICT_BELOW * ctx.n_seg:
+        return ctx
+    reach = CAPTURE_PX + (ctx.width - 1) / 2
+    v0, v1 = ctx.lines.vertices[:, 0] / ctx.s, ctx.lines.vertices[:, 1] / ctx.s
+    keep = segments_near_segments(v0, v1, checked, 2 * reach + 1.0)  # a pixel more: nothing lost to rounding
+    keep[ctx.seg_e[ctx.use_e & asked[ctx.pid_e]]] = True
+    segments = np.flatnonzero(keep)
+    if 2 * len(segments) >= ctx.n_seg:
+        return ctx
+    rows = keep[ctx.seg_e]
+    renumber = np.cumsum(keep) - 1
+    return LineContext(scene=ctx.scene, facts=ctx.facts, lines=ctx.lines.take(segments), W=ctx.W,
+                       H=ctx.H, s=ctx.s, width=ctx.width, x_major=ctx.x_major[segments], delta=ctx.delta[segments],
+                       additive=ctx.additive, seg_e=renumber[ctx.seg_e[rows]], xy_e=ctx.xy_e[rows],
+                       use_e=ctx.use_e[rows], pid_e=ctx.pid_e[rows], segment_ids=segments)
 
 
 def _hit_counts(ctx: LineContext, cand: _Candidates, colours: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
@@ -251,10 +279,8 @@ def _context(scene: Scene, facts: PixelFacts, raster: LineRaster, region: np.nda
     pid_e = np.where(in_view, xy_e[:, 1] * W + xy_e[:, 0], 0)
     use_e = in_view & region[pid_e]
     x_major = np.abs(delta[:, 0]) >= np.abs(delta[:, 1])
-    ctx = LineContext(scene=scene, facts=facts, lines=lines, W=W, H=H, s=s, width=width, x_major=x_major,
-                      delta=delta, additive=facts.additive, seg_e=seg_e, xy_e=xy_e, use_e=use_e, pid_e=pid_e)
-    ctx.groups = ExpectedGroups.build(ctx)
-    return ctx
+    return LineContext(scene=scene, facts=facts, lines=lines, W=W, H=H, s=s, width=width, x_major=x_major,
+                       delta=delta, additive=facts.additive, seg_e=seg_e, xy_e=xy_e, use_e=use_e, pid_e=pid_e)
 
 
 def classify_lines(scene: Scene, facts: PixelFacts, raster: LineRaster, layout: AttributeLayout, region: np.ndarray,
@@ -267,14 +293,16 @@ def classify_lines(scene: Scene, facts: PixelFacts, raster: LineRaster, layout: 
     other segment it fits could have produced it. Additive blending still shows duplicates and omissions."""
     N = facts.width * facts.height
     empty = np.zeros(0, np.int64)
-    lines = raster.lines
-    if len(lines.order) == 0:
+    if len(raster.lines.order) == 0:
         return LineResult(empty, empty, empty, np.zeros(N, bool))
     ctx = _context(scene, facts, raster, region)
     relevant = region & (facts.covered_e | facts.covered_a)
-    cand = _candidates(ctx, _asked(ctx, relevant))
+    asked, checked = _asked(ctx, relevant)
+    ctx = _restricted(ctx, asked, checked)
+    ctx.groups = ExpectedGroups.build(ctx)
+    cand = _candidates(ctx, asked)
     colour_stage = layout.stage == "colour"
-    colours = _segment_colours(scene, lines, layout, cand.seg, cand.pid, ctx.W, ctx.s) \
+    colours = _segment_colours(scene, ctx.lines, layout, cand.seg, cand.pid, ctx.W, ctx.s) \
         if colour_stage and len(cand.pid) else None
     count_e, count_a = _hit_counts(ctx, cand, colours)
     ctx.line_diff = _line_differences(ctx, cand, relevant, count_e, count_a, colours, shading_lsb)
@@ -293,7 +321,7 @@ def classify_lines(scene: Scene, facts: PixelFacts, raster: LineRaster, layout: 
     # shading allowance: t stepped along the major axis instead of projected (see compare.tolerance)
     allowance = np.zeros(N)
     if line_t_px > 0 and len(cand.pid):
-        allowance[cand.pid[cand.first]] = line_t_px * _gradient(lines, layout, cand.seg[cand.first], ctx.s,
+        allowance[cand.pid[cand.first]] = line_t_px * _gradient(ctx.lines, layout, cand.seg[cand.first], ctx.s,
                                                                 scene.shade_model == "flat")
 
     findings = line_rules.check(ctx)

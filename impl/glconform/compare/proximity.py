@@ -24,6 +24,31 @@ def point_segment_distance(px: np.ndarray, py: np.ndarray, p0: np.ndarray, p1: n
     return np.hypot(rx - t * d[:, 0], ry - t * d[:, 1])
 
 
+def segments_near_segments(p0: np.ndarray, p1: np.ndarray, chosen: np.ndarray, radius: float) -> np.ndarray:
+    """(n,) bool: the segments p0[i] -> p1[i] that come within `radius` of one of the `chosen` segments (those
+    included). Pairs whose boxes grown by radius miss each other are dropped before any distance is computed; the
+    rest are at the smallest of the four endpoint-to-segment distances, or 0 where they cross."""
+    p0 = np.asarray(p0, dtype=np.float64).reshape(-1, 2)
+    p1 = np.asarray(p1, dtype=np.float64).reshape(-1, 2)
+    lo, hi = np.minimum(p0, p1), np.maximum(p0, p1)
+    c = np.asarray(chosen, np.int64)
+    overlap = np.all((lo[None, :, :] <= hi[c, None, :] + radius) & (hi[None, :, :] >= lo[c, None, :] - radius), axis=2)
+    i, t = np.nonzero(overlap)
+    a0, a1, b0, b1 = p0[c[i]], p1[c[i]], p0[t], p1[t]
+    dist = np.minimum.reduce([point_segment_distance(b0[:, 0], b0[:, 1], a0, a1),
+                              point_segment_distance(b1[:, 0], b1[:, 1], a0, a1),
+                              point_segment_distance(a0[:, 0], a0[:, 1], b0, b1),
+                              point_segment_distance(a1[:, 0], a1[:, 1], b0, b1)])
+
+    def side(p, q, r):  # the sign of (q - p) x (r - p)
+        return np.sign((q[:, 0] - p[:, 0]) * (r[:, 1] - p[:, 1]) - (q[:, 1] - p[:, 1]) * (r[:, 0] - p[:, 0]))
+    crossing = (side(a0, a1, b0) * side(a0, a1, b1) < 0) & (side(b0, b1, a0) * side(b0, b1, a1) < 0)
+    near = np.zeros(len(p0), bool)
+    near[t[(dist <= radius) | crossing]] = True
+    near[c] = True
+    return near
+
+
 def segment_neighbourhood(p0: np.ndarray, p1: np.ndarray, radius: float, width: int, height: int,
                           where: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Pixels of the viewport whose centre lies within `radius` (inclusive) of segment p0[i] -> p1[i].

@@ -41,6 +41,15 @@ class Primitives:
     # rasterizer uses in the viewport; `vertices` holds its clipped ends rounded to the grid
     exact_ends: dict[int, tuple[int, int, int, int]] = field(default_factory=dict)
 
+    def take(self, index: np.ndarray) -> "Primitives":
+        """The primitives at `index`, in that order (exact_ends follow their rows)."""
+        index = np.asarray(index, np.int64)
+        row = {int(old): new for new, old in enumerate(index.tolist())}
+        return Primitives(self.vertices[index], self.window[index], self.inv_w[index], self.attributes[index],
+                          self.flat[index], self.order[index], self.front[index], self.draw_index[index],
+                          self.primitive_index[index],
+                          {row[r]: ends for r, ends in self.exact_ends.items() if r in row})
+
     @classmethod
     def empty(cls, k: int, m: int) -> "Primitives":
         z = np.zeros
