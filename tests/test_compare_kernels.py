@@ -4,6 +4,7 @@ pixel against every segment, a lexicographic sort, every fragment against every 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from glconform.compare import kernels
 from glconform.compare.proximity import segment_neighbourhood
@@ -39,23 +40,27 @@ def test_neighbourhood_is_every_pixel_within_reach_of_every_segment():
             assert np.all(np.diff(s) >= 0)  # segments in order
 
 
-def test_candidate_order_is_the_lexicographic_order():
+@pytest.mark.parametrize("pixels", [200, 10 ** 7])  # pixel ids counted (a few per pair), sorted (sparse ids)
+def test_candidate_order_is_the_lexicographic_order(pixels):
     rng = np.random.default_rng(4)
-    n, pixels = 3000, 200
+    n = 3000
     cs = rng.integers(0, 50, n)
     cp = rng.integers(0, pixels, n)
     cd = rng.integers(0, 4, n) / 2.0  # ties in distance
     exp_pid = rng.integers(0, pixels, 2000)
     exp_seg = rng.integers(0, 50, 2000)
     exp_inner = rng.random(2000) < 0.5
-    order, expecting, inner, position = kernels.candidate_order(cs, cp, cd, exp_pid, exp_seg, exp_inner, pixels)
+    at = rng.integers(0, 2000, 1000)  # pairs at expected pixels, of the expecting segment or not
+    cp[:1000] = exp_pid[at]
+    cs[:500] = exp_seg[at[:500]]
+    order, expecting, inner, position = kernels.candidate_order(cs, cp, cd, exp_pid, exp_seg, exp_inner)
     first = {}
     for k, (p, s_) in enumerate(zip(exp_pid.tolist(), exp_seg.tolist())):
         first.setdefault((p, s_), k)
     want_exp = np.array([(p, s_) in first for p, s_ in zip(cp.tolist(), cs.tolist())])
     want_inner = np.array([bool(exp_inner[first[(p, s_)]]) if (p, s_) in first else False
                            for p, s_ in zip(cp.tolist(), cs.tolist())])
-    assert np.array_equal(expecting, want_exp) and np.array_equal(inner, want_inner)
+    assert np.array_equal(expecting, want_exp) and np.array_equal(inner, want_inner) and 0 < want_exp.sum() < n
     want_order = np.lexsort((cd, cp * 4 + (~want_exp) * 2 + ~want_inner))
     assert np.array_equal(order, want_order)
     sorted_p = cp[order]
@@ -63,9 +68,9 @@ def test_candidate_order_is_the_lexicographic_order():
     assert np.array_equal(position, want_pos)
 
 
-def test_fits_near_is_within_one_unit_of_a_fragment_of_the_same_segment():
+@pytest.mark.parametrize("W, H", [(30, 20), (3000, 2000)])  # cells counted (dense), sorted (sparse)
+def test_fits_near_is_within_one_unit_of_a_fragment_of_the_same_segment(W, H):
     rng = np.random.default_rng(5)
-    W, H = 30, 20
     frag_seg = rng.integers(0, 10, 400)
     frag_x = rng.integers(-3, W + 3, 400)
     frag_y = rng.integers(-3, H + 3, 400)
@@ -74,6 +79,10 @@ def test_fits_near_is_within_one_unit_of_a_fragment_of_the_same_segment():
     seg = rng.integers(0, 12, 1000)
     x = rng.integers(0, W, 1000)
     y = rng.integers(0, H, 1000)
+    at = rng.integers(0, 400, 400)  # queries beside fragments, of their own segment or not, so both answers occur
+    x[:400] = np.clip(frag_x[at] + rng.integers(-2, 3, 400), 0, W - 1)
+    y[:400] = np.clip(frag_y[at] + rng.integers(-2, 3, 400), 0, H - 1)
+    seg[:200] = frag_seg[at[:200]]
     got = kernels.fits_near(seg, x, y, frag_seg, frag_x, frag_y, has, ends, W, H)
     same = seg[:, None] == frag_seg[None, :]
     near = (np.abs(x[:, None] - frag_x[None]) <= 1) & (np.abs(y[:, None] - frag_y[None]) <= 1)

@@ -270,7 +270,7 @@ def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: T
         asked = np.flatnonzero(candidates)
         candidates[asked[near_any(asked, p0, p1, INTERIOR_MARGIN_PX, W, H)]] = False
     limits = shading.bounds(scene, facts.expected, tolerance, reference_bits, subpixel_bits, allowance,
-                            np.flatnonzero(candidates), raster, (lines, tris, layout))  # only where asked
+                            np.flatnonzero(candidates), raster, (lines, tris, layout), line_raster)  # where asked
     outside = shading.excess(facts.actual, limits).max(axis=1)
     over_rows = shading.gate(facts.actual, limits)
     over_ids = limits.ids[over_rows]

@@ -33,11 +33,11 @@ import numpy as np
 from ..reference.framebuffer import compose
 from ..reference.geometry import Primitives, window_primitives
 from ..reference.lighting import _dot, _normalize, _toward, light_positions, shade, shared_terms
-from ..reference.renderer import line_fragments
+from ..reference.renderer import line_fragment_weights
 from ..reference.triangles import TIE_RULES
 from ..scene import Lighting, Scene
 from .keys import unique
-from .pixels import TriangleRaster
+from .pixels import LineRaster, TriangleRaster
 from .proximity import box_pairs, near_any
 
 # Relative accuracy of one float32 operation of the lighting equation, with room for the approximations GL
@@ -417,7 +417,8 @@ def position_uncertainty(backend_bits: int | None, reference_bits: int) -> float
 
 def pixel_bounds(scene: Scene, reference_bits: int, backend_bits: int | None,
                  allowance: np.ndarray | None = None, ids: np.ndarray | None = None,
-                 raster: TriangleRaster | None = None, primitives: tuple | None = None) -> PixelBounds:
+                 raster: TriangleRaster | None = None, primitives: tuple | None = None,
+                 line_raster: LineRaster | None = None) -> PixelBounds:
     """The acceptable RGBA8 interval of every pixel of the scene (see the module docstring), or with `ids` (sorted
     flat pixel ids) of those pixels only: rows of lo, hi and covered follow ids. A pixel's bound depends on its own
     fragments and its 4-neighbours' only, so only the fragments there are evaluated.
@@ -425,7 +426,7 @@ def pixel_bounds(scene: Scene, reference_bits: int, backend_bits: int | None,
     backend_bits: the subpixel precision the backend snaps to (None: it does not snap); allowance: (N,) extra LSB
     per side granted to line pixels (the line-gradient allowance of compare.lines); raster: the comparison's
     triangle fragments, when they are these triangles'; primitives: window_primitives(scene, reference_bits),
-    when the caller has them."""
+    when the caller has them; line_raster: the comparison's line fragments, used when its lines are these."""
     W, H = scene.width, scene.height
     ids = np.arange(W * H) if ids is None else np.asarray(ids, np.int64)
     model = _model_scene(scene)
@@ -437,7 +438,9 @@ def pixel_bounds(scene: Scene, reference_bits: int, backend_bits: int | None,
     wanted[need] = True
     if raster is None or not raster.holds(tris.vertices, reference_bits):
         raster = TriangleRaster(tris.vertices, reference_bits, W, H)
-    sets = _fragment_sets(scene, lines, tris, layout, raster, backend_bits, need, wanted)
+    if line_raster is None or line_raster.lines is not lines:
+        line_raster = LineRaster(scene, lines, reference_bits)
+    sets = _fragment_sets(scene, lines, tris, layout, raster, line_raster, backend_bits, need, wanted)
     clear = np.floor(np.clip(np.asarray(scene.clear_color, np.float64), 0, 1) * 255 + 0.5).astype(np.int64)
     lo = np.broadcast_to(clear, (len(need), 4)).copy()
     hi = lo.copy()
@@ -474,7 +477,7 @@ def pixel_bounds(scene: Scene, reference_bits: int, backend_bits: int | None,
 
 
 def _fragment_sets(scene: Scene, lines: Primitives, tris: Primitives, layout, raster: TriangleRaster,
-                   backend_bits: int | None, need: np.ndarray, wanted: np.ndarray) -> dict:
+                   line_raster: LineRaster, backend_bits: int | None, need: np.ndarray, wanted: np.ndarray) -> dict:
     """Per tie rule (None for lines) the reference's fragments at the wanted pixels (sorted ids `need`, and as
     an (N,) bool mask) with their intervals: [(fragments, lo8, hi8, terms)]."""
     W, H = scene.width, scene.height
@@ -504,9 +507,11 @@ def _fragment_sets(scene: Scene, lines: Primitives, tris: Primitives, layout, ra
                 index, xy, weights = raster.fragments(near, rule, wanted)
                 index = near[index]
             else:
-                index, xy, weights = line_fragments(scene, prims, reference_bits)
-                keep = np.flatnonzero(wanted[xy[:, 1] * W + xy[:, 0]])
-                index, xy, weights = index[keep], xy[keep], weights[keep]
+                index, xy = line_raster.fragments()
+                inside = (xy[:, 0] >= 0) & (xy[:, 0] < W) & (xy[:, 1] >= 0) & (xy[:, 1] < H)
+                keep = np.flatnonzero(inside)
+                keep = keep[wanted[xy[keep, 1] * W + xy[keep, 0]]]
+                index, xy, weights = line_fragment_weights(scene, prims, reference_bits, index[keep], xy[keep])
             if len(index):
                 f = _fragment_values(scene, prims, table, flat, index, xy, weights, reference_bits, kind == "lines")
                 sets.setdefault(rule, []).append((f, *_widen(f, position, W + H)))

@@ -60,57 +60,85 @@ def neighbourhood(live, p0, p1, x_major, c_lo, ncol, lo_u, hi_u, u0, v0, slope, 
     return seg, xs, ys, ds
 
 
+COUNTING_SLACK = 8  # a key range up to this many times the rows (plus COUNTING_FLOOR) is counted, else sorted
+COUNTING_FLOOR = 1024
+
+
 @njit(cache=True)
-def _by_pixel(pid, n_pixels):
-    """Stable counting sort of pixel ids: (start of each pixel's run, the rows in pixel order)."""
-    start = np.zeros(n_pixels + 1, np.int64)
-    for p in pid:
-        start[p + 1] += 1
-    for i in range(n_pixels):
+def _runs(keys):
+    """keys grouped: (rows in increasing key order, ties in row order, as np.argsort(keys, kind="stable"); the
+    lowest key; the start of each key's run, indexed by key - lowest, or an empty array). A key range that is small
+    beside the rows is counted (its runs found by index), a wider one merge-sorted (found by binary search), so
+    the cost follows the rows, never the image."""
+    n = len(keys)
+    if n == 0:
+        return np.zeros(0, np.int64), np.int64(0), np.zeros(0, np.int64)
+    lo, hi = keys.min(), keys.max()
+    if hi - lo + 1 > COUNTING_SLACK * n + COUNTING_FLOOR:
+        return np.argsort(keys, kind="mergesort"), lo, np.zeros(0, np.int64)
+    start = np.zeros(hi - lo + 2, np.int64)
+    for k in keys:
+        start[k - lo + 1] += 1
+    for i in range(hi - lo + 1):
         start[i + 1] += start[i]
     at = start[:-1].copy()
-    rows = np.empty(len(pid), np.int64)
-    for i in range(len(pid)):
-        rows[at[pid[i]]] = i
-        at[pid[i]] += 1
-    return start, rows
+    rows = np.empty(n, np.int64)
+    for i in range(n):
+        rows[at[keys[i] - lo]] = i
+        at[keys[i] - lo] += 1
+    return rows, lo, start
 
 
 @njit(cache=True)
-def candidate_order(cs, cp, cd, exp_pid, exp_seg, exp_inner, n_pixels):
+def _run(key, sorted_keys, lo, start):
+    """[a, b): the positions of `key` in the grouped order of _runs (sorted_keys: the keys in that order)."""
+    if len(start):
+        k = key - lo
+        if k < 0 or k >= len(start) - 1:
+            return 0, 0
+        return start[k], start[k + 1]
+    return np.searchsorted(sorted_keys, key, side="left"), np.searchsorted(sorted_keys, key, side="right")
+
+
+@njit(cache=True)
+def candidate_order(cs, cp, cd, exp_pid, exp_seg, exp_inner):
     """For pairs (segment cs, pixel cp, distance cd): whether the segment expects the pixel (a diamond-exit fragment
     (exp_pid, exp_seg)), whether as an inner one (exp_inner of the first such fragment), and the pairs' order:
     by pixel, then expecting and inner before expecting before the rest, then by distance, ties in input order
     (np.lexsort((cd, cp * 4 + ~expecting * 2 + ~inner))); with, in that order, each pair's position among its
     pixel's pairs."""
     n = len(cs)
-    e_start, e_rows = _by_pixel(exp_pid, n_pixels)
+    e_rows, e_lo, e_start = _runs(exp_pid)
+    e_sorted = exp_pid[e_rows]
     expecting = np.zeros(n, np.bool_)
     inner = np.zeros(n, np.bool_)
     tier = np.empty(n, np.int64)
     for i in range(n):
-        p = cp[i]
-        for j in range(e_start[p], e_start[p + 1]):
+        a, b = _run(cp[i], e_sorted, e_lo, e_start)
+        for j in range(a, b):
             e = e_rows[j]
             if exp_seg[e] == cs[i]:
                 expecting[i] = True
                 inner[i] = exp_inner[e]
                 break
         tier[i] = (0 if expecting[i] else 2) + (0 if inner[i] else 1)
-    start, order = _by_pixel(cp, n_pixels)
-    for p in range(n_pixels):  # insertion sort of each pixel's few pairs by (tier, distance): stable
-        for a in range(start[p] + 1, start[p + 1]):
-            row = order[a]
-            b = a - 1
-            while b >= start[p] and (tier[order[b]] > tier[row]
-                                     or (tier[order[b]] == tier[row] and cd[order[b]] > cd[row])):
+    order, _, _ = _runs(cp)
+    position = np.empty(n, np.int64)  # of each pair in its pixel's run, in the new order
+    first = 0
+    for a in range(n + 1):
+        if a < n and cp[order[a]] == cp[order[first]]:
+            continue
+        for c in range(first + 1, a):  # insertion sort of the pixel's few pairs by (tier, distance): stable
+            row = order[c]
+            b = c - 1
+            while b >= first and (tier[order[b]] > tier[row]
+                                  or (tier[order[b]] == tier[row] and cd[order[b]] > cd[row])):
                 order[b + 1] = order[b]
                 b -= 1
             order[b + 1] = row
-    position = np.empty(n, np.int64)  # of each pair in its pixel's run, in the new order
-    for p in range(n_pixels):
-        for a in range(start[p], start[p + 1]):
-            position[a] = a - start[p]
+        for c in range(first, a):
+            position[c] = c - first
+        first = a
     return order, expecting, inner, position
 
 
@@ -119,15 +147,14 @@ def fits_near(seg, x, y, frag_seg, frag_x, frag_y, has_frag, ends, width, height
     """For each (seg, x, y) with (x, y) in the viewport: a fragment of the same segment among frag_* lies within one
     unit in x and y (the fragments may lie one pixel outside the viewport; those further out are never near), or,
     for a segment without fragments (has_frag), one of the two pixels ends[seg] ((n, 2, 2)) does."""
-    W2, H2 = width + 2, height + 2
+    W2 = width + 2
     keep = np.zeros(len(frag_seg), np.bool_)
-    cell = np.zeros(len(frag_seg), np.int64)
     for i in range(len(frag_seg)):
-        if -1 <= frag_x[i] <= width and -1 <= frag_y[i] <= height:
-            keep[i] = True
-            cell[i] = (frag_y[i] + 1) * W2 + frag_x[i] + 1
-    start, rows = _by_pixel(cell[keep], W2 * H2)
+        keep[i] = -1 <= frag_x[i] <= width and -1 <= frag_y[i] <= height
     kept = np.flatnonzero(keep)
+    cell = (frag_y[kept] + 1) * W2 + frag_x[kept] + 1
+    rows, lo, start = _runs(cell)
+    sorted_cells = cell[rows]
     out = np.zeros(len(seg), np.bool_)
     for i in range(len(seg)):
         s = seg[i]
@@ -139,8 +166,8 @@ def fits_near(seg, x, y, frag_seg, frag_x, frag_y, has_frag, ends, width, height
         for dy in range(-1, 2):
             c0 = (y[i] + 1 + dy) * W2 + x[i] + 1
             for dx in range(-1, 2):
-                c = c0 + dx
-                for j in range(start[c], start[c + 1]):
+                a, b = _run(c0 + dx, sorted_cells, lo, start)
+                for j in range(a, b):
                     if frag_seg[kept[rows[j]]] == s:
                         out[i] = True
                         break

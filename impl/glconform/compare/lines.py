@@ -101,7 +101,7 @@ def _candidates(ctx: LineContext, relevant: np.ndarray) -> _Candidates:
     # last fragment, which rule 2 lets them omit), then by distance
     from . import kernels  # numba: imported on first use, not with the package
     order, expecting, inner, rank = kernels.candidate_order(cs, cp, cd, ctx.pid_e[e], ctx.seg_e[e],
-                                                            ctx.groups.inner_e[e], ctx.N)
+                                                            ctx.groups.inner_e[e])
     cs, cp, cd, expecting, inner = cs[order], cp[order], cd[order], expecting[order], inner[order]
     first = rank == 0
     fits = fits_segment(ctx, cs, np.stack([cp % W, cp // W], axis=1)) if len(cp) else np.zeros(0, bool)

@@ -38,17 +38,17 @@ class Bounds:
 
 def bounds(scene: Scene, expected: np.ndarray, tolerance: Tolerance, reference_bits: int, backend_bits: int | None,
            allowance: np.ndarray | None = None, ids: np.ndarray | None = None, raster=None,
-           primitives: tuple | None = None) -> Bounds:
+           primitives: tuple | None = None, line_raster=None) -> Bounds:
     """Per-pixel [lo, hi] for the (N, 4) flat expected image, at the sorted pixel ids `ids` (default: all);
-    raster and primitives: the comparison's triangle fragments (compare.pixels.TriangleRaster) and window
-    primitives, shared."""
+    raster, primitives and line_raster: the comparison's triangle fragments (compare.pixels.TriangleRaster),
+    window primitives and line fragments (compare.pixels.LineRaster), shared."""
     ids = np.arange(len(expected)) if ids is None else np.asarray(ids, np.int64)
     expected = np.asarray(expected[ids], dtype=np.int64)
     extra = np.zeros(len(ids), np.int64) if allowance is None else np.floor(allowance[ids]).astype(np.int64)
     if not tolerance.shading_model:
         margin = (tolerance.shading_lsb + extra)[:, None]
         return Bounds(expected - margin, expected + margin, None, ids)
-    model = pixel_bounds(scene, reference_bits, backend_bits, allowance, ids, raster, primitives)
+    model = pixel_bounds(scene, reference_bits, backend_bits, allowance, ids, raster, primitives, line_raster)
     slack = int(tolerance.shading_slack_lsb)
     lo = np.where(model.covered[:, None], model.lo, expected - extra[:, None]) - slack
     hi = np.where(model.covered[:, None], model.hi, expected + extra[:, None]) + slack

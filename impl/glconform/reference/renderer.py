@@ -79,6 +79,11 @@ def line_fragments(scene, lines: Primitives, subpixel_bits):
     """Diamond-exit (or wide-line) fragments of the lines inside the viewport: (segment, (k, 2) x y, (k, 2) weights)."""
     width = line_width_px(scene.line_width)
     seg, xy = segment_fragments(lines.vertices, lines.exact_ends, width, subpixel_bits, (scene.width, scene.height))
+    return line_fragment_weights(scene, lines, subpixel_bits, seg, xy)
+
+
+def line_fragment_weights(scene, lines: Primitives, subpixel_bits, seg: np.ndarray, xy: np.ndarray):
+    """The fragments (segment seg, (k, 2) x y) of the lines inside the viewport with their (k, 2) weights."""
     # t = ((p_r - p_a) . (p_b - p_a)) / |p_b - p_a|^2 at the fragment centre (14.5.1 eq. 14.5), from per-segment
     # values gathered per fragment (the same float operations in the same order), a chunk of fragments at a time
     s = float(1 << subpixel_bits)
