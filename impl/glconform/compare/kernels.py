@@ -89,7 +89,7 @@ def _runs(keys):
     return rows, lo, start
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _run(key, sorted_keys, lo, start):
     """[a, b): the positions of `key` in the grouped order of _runs (sorted_keys: the keys in that order)."""
     if len(start):
