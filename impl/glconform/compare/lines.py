@@ -166,14 +166,15 @@ def _restricted(ctx: LineContext, asked: np.ndarray, checked: np.ndarray | None)
                        use_e=ctx.use_e[rows], pid_e=ctx.pid_e[rows], segment_ids=segments)
 
 
-def _hit_counts(ctx: LineContext, cand: _Candidates, colours: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-    """Fragments per pixel in each image: with additive blending value / unit, otherwise one per covered pixel."""
+def _hit_counts(ctx: LineContext, cand: _Candidates, colours) -> tuple[np.ndarray, np.ndarray]:
+    """Fragments per pixel in each image: with additive blending value / unit, otherwise one per covered pixel.
+    colours(rows): the colour each of those candidate pairs' fragment adds (None: no per-hit unit colour)."""
     facts = ctx.facts
     count_e = facts.covered_e.astype(np.int64)
     count_a = facts.covered_a.astype(np.int64)
     if ctx.additive and len(cand.pid):
         if colours is not None:
-            p0, unit = cand.pid[cand.first], colours[cand.first]
+            p0, unit = cand.pid[cand.first], colours(np.flatnonzero(cand.first))
             for count, values, cov in ((count_e, facts.expected, facts.covered_e),
                                        (count_a, facts.actual, facts.covered_a)):
                 c = hit_counts(values[p0], facts.clear, unit)
@@ -190,14 +191,14 @@ def _line_differences(ctx: LineContext, cand: _Candidates, relevant, count_e, co
     facts = ctx.facts
     line_diff = relevant & facts.differs & (count_e != count_a)
     if colours is not None and not ctx.additive:
-        act_fit = cand.fits & facts.covered_a[cand.pid]
-        fp, fc = cand.pid[act_fit], colours[act_fit]  # still grouped by pixel
+        beyond = relevant & facts.covered_e & facts.covered_a & (facts.diff > shading_lsb)
+        rows = np.flatnonzero(cand.fits & beyond[cand.pid])  # the backend covers them: facts.covered_a
+        fp, fc = cand.pid[rows], colours(rows)  # still grouped by pixel
         if len(fp):
             starts = np.flatnonzero(np.r_[True, fp[1:] != fp[:-1]])
             spread = np.zeros(ctx.N, np.int64)
             spread[fp[starts]] = (np.maximum.reduceat(fc, starts) - np.minimum.reduceat(fc, starts)).max(axis=1)
-            line_diff |= (relevant & facts.covered_e & facts.covered_a & (facts.diff > shading_lsb)
-                          & (spread > shading_lsb))
+            line_diff |= beyond & (spread > shading_lsb)
     return line_diff
 
 
@@ -301,9 +302,9 @@ def classify_lines(scene: Scene, facts: PixelFacts, raster: LineRaster, layout: 
     ctx = _restricted(ctx, asked, checked)
     ctx.groups = ExpectedGroups.build(ctx)
     cand = _candidates(ctx, asked)
-    colour_stage = layout.stage == "colour"
-    colours = _segment_colours(scene, ctx.lines, layout, cand.seg, cand.pid, ctx.W, ctx.s) \
-        if colour_stage and len(cand.pid) else None
+    def pair_colours(rows: np.ndarray) -> np.ndarray:  # only the pairs a step reads are coloured
+        return _segment_colours(scene, ctx.lines, layout, cand.seg[rows], cand.pid[rows], ctx.W, ctx.s)
+    colours = pair_colours if layout.stage == "colour" and len(cand.pid) else None
     count_e, count_a = _hit_counts(ctx, cand, colours)
     ctx.line_diff = _line_differences(ctx, cand, relevant, count_e, count_a, colours, shading_lsb)
     _assign(ctx, cand, count_a)
@@ -321,8 +322,8 @@ def classify_lines(scene: Scene, facts: PixelFacts, raster: LineRaster, layout: 
     # shading allowance: t stepped along the major axis instead of projected (see compare.tolerance)
     allowance = np.zeros(N)
     if line_t_px > 0 and len(cand.pid):
-        allowance[cand.pid[cand.first]] = line_t_px * _gradient(ctx.lines, layout, cand.seg[cand.first], ctx.s,
-                                                                scene.shade_model == "flat")
+        per_segment = _gradient(ctx.lines, layout, np.arange(ctx.n_seg), ctx.s, scene.shade_model == "flat")
+        allowance[cand.pid[cand.first]] = line_t_px * per_segment[cand.seg[cand.first]]
 
     findings = line_rules.check(ctx)
     if len(coverage):
