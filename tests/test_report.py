@@ -20,6 +20,7 @@ from glconform.run.result import SceneResult
 from glconform.imagefile import write_image
 from glconform.report import ReportError, build_comparison, build_history, build_report, load_run
 from glconform.report.build import js_json, url_to
+from report_files import detail_path, details, registered, result_detail
 from glconform.report.changes import compare_runs, verdict_move
 from glconform.report.images import (category_counts, category_overlay, difference_magnitude, heat_map,
                                      pack_plane, unpack_plane)
@@ -174,16 +175,8 @@ def test_long_messages_are_cut_in_the_index_only(tmp_path):
     run_dir = write_run(tmp_path / "run", [(result("lines/a", "mesa", FAIL, long), {})])
     assert len(report_index(load_run(run_dir))["results"][0]["message"]) == 200
     build_report(run_dir)
-    detail = _data_file(run_dir / "_report" / "data" / "0.js", "registerDetail")
+    detail = result_detail(run_dir / "_report", 0)
     assert detail["result"]["message"] == long
-
-
-def _data_file(path: Path, function: str):
-    """The JSON argument of a data file `glconform.<function>(...);`."""
-    text = path.read_text(encoding="utf-8")
-    m = re.fullmatch(r"glconform\." + function + r"\((?:\d+,)?(.*)\);\n", text, re.S)
-    assert m, text[:200]
-    return json.loads(m.group(1))
 
 
 def test_hostile_ids_and_driver_strings_are_escaped(run_dir):
@@ -195,11 +188,11 @@ def test_hostile_ids_and_driver_strings_are_escaped(run_dir):
     index_js = (run_dir / "_report" / "index.js").read_text(encoding="utf-8")
     # the JSON carries the id unchanged, but no character that could close a script or open a tag
     assert "<" not in index_js and ">" not in index_js
-    index = _data_file(run_dir / "_report" / "index.js", "registerIndex")
+    index = registered(run_dir / "_report" / "index.js", "registerIndex")
     assert index["results"][3]["id"] == EVIL_ID
-    error_js = (run_dir / "_report" / "data" / "4.js").read_text(encoding="utf-8")
+    error_js = detail_path(run_dir / "_report", 4).read_text(encoding="utf-8")
     assert "</script>" not in error_js and "<" not in error_js
-    assert _data_file(run_dir / "_report" / "data" / "4.js", "registerDetail")["result"]["error"] == \
+    assert result_detail(run_dir / "_report", 4)["result"]["error"] == \
         "GL_OUT_OF_MEMORY\n</script><b>x</b>"
     # the page script never parses run text as HTML
     script = (run_dir / "_report" / "static" / "report.js").read_text(encoding="utf-8")
@@ -269,7 +262,7 @@ def test_written_maps_are_top_down_files(run_dir):
 
 def test_detail_planes_hold_exact_pixels(run_dir):
     build_report(run_dir)
-    d = _data_file(run_dir / "_report" / "data" / "1.js", "registerDetail")
+    d = result_detail(run_dir / "_report", 1)
     p = d["planes"]["actual"]
     actual = unpack_plane(p["data"], p["width"], p["height"], 4)
     assert tuple(actual[4, 6]) == (10, 20, 30, 128)  # translucent values survive exactly
@@ -280,7 +273,7 @@ def test_detail_planes_hold_exact_pixels(run_dir):
     assert d["images"]["actual"] == "images/1-actual.png"
     assert d["result"]["parameters"] == {"slope": 0.37, "octant": 3}
     # identical images get no heat map and no overlay, only the two originals
-    same = _data_file(run_dir / "_report" / "data" / "0.js", "registerDetail")
+    same = result_detail(run_dir / "_report", 0)
     assert set(same["images"]) == {"expected", "actual"} and same["heat_max"] == 0
     img = np.zeros((3, 2, 4), np.uint8)
     img[2, 1] = (1, 2, 3, 4)
@@ -290,7 +283,7 @@ def test_detail_planes_hold_exact_pixels(run_dir):
 def test_report_into_another_directory_links_back_to_the_run(run_dir, tmp_path):
     page = build_report(run_dir, tmp_path / "out" / "deep")
     assert page == tmp_path / "out" / "deep" / "index.html"
-    d = _data_file(page.parent / "_report" / "data" / "1.js", "registerDetail")
+    d = result_detail(page.parent / "_report", 1)
     assert d["images"]["actual"] == "../../run/images/1-actual.png"
     assert (page.parent / d["images"]["heat"]).is_file()
     assert url_to(Path("/a/b#c?.png"), Path("/a")) == "b%23c%3F.png"
@@ -301,7 +294,7 @@ def test_missing_image_is_a_warning_not_a_crash(tmp_path):
     run_dir = write_run(tmp_path / "run", [(result("lines/a", "mesa", FAIL), {"expected": e, "actual": a})])
     (run_dir / "images" / "0-actual.png").unlink()
     build_report(run_dir)
-    d = _data_file(run_dir / "_report" / "data" / "0.js", "registerDetail")
+    d = result_detail(run_dir / "_report", 0)
     assert d["planes"]["actual"] is None and "actual" not in d["images"]
     assert any("0-actual.png" in w and "no such image file" in w for w in d["warnings"])
 
@@ -386,13 +379,16 @@ def test_a_first_build_that_fails_leaves_no_report_file(run_dir, monkeypatch):
 
 
 def test_every_file_the_report_names_is_written(run_dir):
-    """The batched build is complete: a data file per result, and every image, scene, geometry and repro file
-    a detail links to exists."""
+    """The batched build is complete: a data file per scene holding the detail of each of its results, and every
+    image, scene, geometry and repro file a detail links to exists."""
     page = build_report(run_dir)
     data = sorted((run_dir / "_report" / "data").iterdir())
-    assert [p.name for p in data] == sorted(f"{n}.js" for n in range(len(standard_results())))
-    for path in data:
-        d = _data_file(path, "registerDetail")
+    scenes = sorted({r.scene_id for r, _ in standard_results()})
+    assert sorted(p.name for p in data) == sorted(f"{k}.js" for k in range(len(scenes)))
+    held = {n: d for path in data for n, d in details(path).items()}
+    assert sorted(held) == list(range(len(standard_results())))
+    for n, d in held.items():
+        assert d["result"]["scene_id"] == scenes[int(detail_path(run_dir / "_report", n).stem)]
         links = list(d["images"].values()) + [d["scene_file"], d["geometry_file"], d["repro"]]
         for url in filter(None, links):
             assert (page.parent / unquote(url)).is_file(), url
@@ -529,7 +525,7 @@ def test_comparison_page(tmp_path):
     assert 'data-kind="regression" data-count="1"' in html
     assert 'data-kind="unchanged" data-count="1"' in html
     assert '<td class="num" data-kind="fix">1</td>' in html  # mesa's row of the per-backend summary
-    rows = _data_file(tmp_path / "cmp" / "_report" / "changes-1.js", "registerChanges")
+    rows = registered(tmp_path / "cmp" / "_report" / "changes-1.js", "registerChanges")
     # added and removed results are counted in the summary, not listed
     assert sorted((r["id"], r["kind"]) for r in rows) == [("lines/a", "regression"), ("lines/b", "fix"),
                                                           ("lines/c", "disabled"), ("lines/d", "image changed")]
@@ -556,9 +552,9 @@ def test_history_of_three_runs(tmp_path):
                        r'data-fixes="(\d+)">', html)
     # rows: mesa's total, then mesa's family "lines"; a column per run
     assert cells == [("0", "0", "0"), ("1", "1", "0"), ("2", "0", "1")] * 2
-    assert [r["kind"] for r in _data_file(tmp_path / "h" / "_report" / "changes-1.js", "registerChanges")] == \
+    assert [r["kind"] for r in registered(tmp_path / "h" / "_report" / "changes-1.js", "registerChanges")] == \
         ["regression"]
-    assert [r["kind"] for r in _data_file(tmp_path / "h" / "_report" / "changes-2.js", "registerChanges")] == \
+    assert [r["kind"] for r in registered(tmp_path / "h" / "_report" / "changes-2.js", "registerChanges")] == \
         ["fix"]
 
 
@@ -608,7 +604,7 @@ def test_detail_names_the_reference_and_backend_subpixel_bits_apart(tmp_path):
     r = result("lines/a", "dda", PASS, stats={"subpixel_bits": 8.0, "reference_bits": 8.0})
     run_dir = write_run(tmp_path / "run", [(r, {})], backends=backends)
     build_report(run_dir)
-    detail = _data_file(run_dir / "_report" / "data" / "0.js", "registerDetail")
+    detail = result_detail(run_dir / "_report", 0)
     assert detail["bits"] == {"reference": 8, "backend": 0}
 
 

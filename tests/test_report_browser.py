@@ -5,6 +5,7 @@ right values for known pixels after a real pointer move, blink swaps the images,
 from __future__ import annotations
 
 from pathlib import Path
+from urllib.parse import unquote
 
 import pytest
 
@@ -16,6 +17,7 @@ from glconform.report import build_comparison, build_report
 
 webdriver = pytest.importorskip("selenium.webdriver", reason="install: pip install selenium")
 from chromium import browser, no_script_errors, require_chromium  # noqa: E402,F401 (fixtures)
+from report_files import details  # noqa: E402
 require_chromium()
 
 from selenium.webdriver.common.action_chains import ActionChains  # noqa: E402
@@ -207,6 +209,22 @@ def test_keys_step_through_failures(browser, report):
     WebDriverWait(browser, 5).until(lambda d: open_result(d) == ("evil", "triangles/t1"))
     body.send_keys("\ue00c")  # Escape
     WebDriverWait(browser, 5).until(lambda d: not d.find_element(By.ID, "panel").is_displayed())
+
+
+def test_results_of_one_scene_come_from_its_one_data_file(browser, report):
+    """lines/a on mesa (identical) and on evil (endpoint moved) are two results of one scene: the page loads the
+    scene's data file once and each panel shows its own result."""
+    browser.get("about:blank")  # a fresh document: no data file loaded yet
+    open_page(browser, report, "#open=lines/a&on=mesa")
+    WebDriverWait(browser, 5).until(lambda d: "identical" in d.find_element(By.ID, "panel").text)
+    browser.execute_script("location.hash = 'open=lines/a&on=evil';")
+    WebDriverWait(browser, 5).until(lambda d: "endpoint moved" in d.find_element(By.ID, "panel").text)
+    loaded = browser.execute_script("return Array.from(document.querySelectorAll('script[src*=\"/data/\"]'))"
+                                    ".map(s => s.getAttribute('src'));")
+    assert len(loaded) == 1, loaded
+    held = details(report.parent / unquote(loaded[0]))
+    assert sorted((d["result"]["scene_id"], d["result"]["backend"]) for d in held.values()) == \
+        [("lines/a", "evil"), ("lines/a", "mesa")]
 
 
 def test_comparison_page(browser, tmp_path):

@@ -28,6 +28,7 @@ BACKENDS = ["osmesa-softpipe", "bresenham", "reference"]
 
 webdriver = pytest.importorskip("selenium.webdriver", reason="install: pip install selenium")
 from chromium import browser, no_script_errors, require_chromium  # noqa: E402,F401 (fixtures)
+from report_files import result_detail  # noqa: E402
 require_chromium()
 
 from selenium.webdriver.common.by import By  # noqa: E402
@@ -137,8 +138,7 @@ def test_loupe_shows_the_neighbourhood_and_panes_scroll_to_the_marker(browser, t
 def test_geometry_overlays_and_the_hit_count_view(browser, runs):
     run_a, _, page, _, _ = runs
     n, _ = find(run_a, GAP_SCENE, "osmesa-softpipe")
-    detail = json.loads(re.fullmatch(r"glconform\.registerDetail\(\d+,(.*)\);\n",
-                                     (run_a / "_report" / "data" / f"{n}.js").read_text(), re.S).group(1))
+    detail = result_detail(run_a / "_report", n)
     geometry = json.loads(re.fullmatch(r'glconform\.registerGeometry\("[^"]+",(.*)\);\n',
                                        (run_a / detail["geometry_file"]).read_text(), re.S).group(1))
     # softpipe claims 4 subpixel bits but its coverage shows no snapping (the subpixel probe, run.convention): the
@@ -163,8 +163,7 @@ def test_geometry_overlays_and_the_hit_count_view(browser, runs):
     open_result(browser, page, LINE_SCENE, "osmesa-softpipe")
     browser.find_element(By.ID, "layer-fragments").click()
     n, _ = find(run_a, LINE_SCENE, "osmesa-softpipe")
-    line = json.loads(re.fullmatch(r"glconform\.registerDetail\(\d+,(.*)\);\n",
-                                   (run_a / "_report" / "data" / f"{n}.js").read_text(), re.S).group(1))
+    line = result_detail(run_a / "_report", n)
     line_geometry = json.loads(re.fullmatch(r'glconform\.registerGeometry\("[^"]+",(.*)\);\n',
                                             (run_a / line["geometry_file"]).read_text(), re.S).group(1))
     dots = browser.find_element(By.CSS_SELECTOR, "#view-actual svg path.fragment").get_attribute("d")

@@ -35,7 +35,8 @@ from .images import (CATEGORY_COLOURS, HEAT_FLOOR, HEAT_STOPS, category_counts, 
                      difference_magnitude, heat_map, hex_colour, pack_plane)
 from .geometry import scene_geometry
 from .model import (EXPECTATIONS, VERDICT_KEYS, ReportError, Run, add_to_cell, backend_names, backends_table,
-                    category_totals, empty_cell, conformance_matrix, load_run, report_index, results_path)
+                    category_totals, detail_files, empty_cell, conformance_matrix, load_run, report_index,
+                    results_path)
 from .repro import ReproError, repro_program, repro_target
 
 FILES_DIR = "_report"  # everything the report adds, kept apart from the run's own files
@@ -314,11 +315,13 @@ PARTS_PER_JOB = 6  # parts per process: the processes finish close together
 @dataclass
 class ReportPlace:
     """Where a report's files go and what every result links to: its folder (out_dir), its own files' folder
-    (files), the scenes' JSON (scene id -> URL) and the scenes' numbers (scene id -> number)."""
+    (files), the scenes' JSON (scene id -> URL), the scenes' numbers (scene id -> number) and their data files'
+    (scene id -> number, model.detail_files)."""
     out_dir: Path
     files: Path
     scene_files: dict[str, str]
     scene_numbers: dict[str, int]
+    detail_files: dict[str, int]
 
 
 def build_report(run_dir: Path, out_dir: Path | None = None, scenes: dict | None = None,
@@ -336,7 +339,7 @@ def build_report(run_dir: Path, out_dir: Path | None = None, scenes: dict | None
     with AtomicBatch() as batch:  # a failure or Ctrl-C discards it: the previous report stays
         _copy_static(files / "static", batch)
         place = ReportPlace(out_dir, files, _write_scenes(run, out_dir, files, batch),
-                            {sid: k for k, sid in enumerate(sorted(run.scenes))})
+                            {sid: k for k, sid in enumerate(sorted(run.scenes))}, detail_files(run))
         _write_parts(run, scene_parts(run, jobs), place, scenes, batch, jobs - 1)
         _write_index(run, out_dir, files, batch)
     return out_dir / "index.html"
@@ -442,16 +445,21 @@ def _write_part(run: Run, numbers: list[int], results: list[SceneResult], place:
 
 def _write_results(run: Run, numbers: list[int], results: list[SceneResult], place: ReportPlace,
                    scenes: dict | None, batch: AtomicBatch) -> None:
-    """Each result's data file (its detail, scene_detail) with its heat map, category overlay, geometry and
-    repro program; results[i] is result numbers[i] of the run."""
+    """Each result's detail (scene_detail) with its heat map, category overlay, geometry and repro program, in
+    the data file of its scene (one per scene: results come scene by scene); results[i] is result numbers[i] of
+    the run."""
     extras = Extras(run, place.out_dir, place.files, batch, scenes, place.scene_numbers)
     run_images = RunImages(run)
-    for n, r in zip(numbers, results):
+    lines: list[str] = []
+    for k, (n, r) in enumerate(zip(numbers, results)):
         detail = scene_detail(run, n, r, place.out_dir, place.files, batch, run_images, place.scene_files)
         detail["geometry_file"] = extras.overlay(r, detail["bits"]["reference"])
         detail["repro"], detail["repro_command"] = extras.repro(n, r, place.scene_files.get(r.scene_id))
         detail["backend_info"] = next((b for b in run.backends if b["name"] == r.backend), {"name": r.backend})
-        _write(batch, place.files / "data" / f"{n}.js", f"glconform.registerDetail({n},{js_json(detail)});\n")
+        lines.append(f"glconform.registerDetail({n},{js_json(detail)});\n")
+        if k + 1 == len(results) or results[k + 1].scene_id != r.scene_id:
+            _write(batch, place.files / "data" / f"{place.detail_files[r.scene_id]}.js", "".join(lines))
+            lines = []
 
 
 def _write_scenes(run: Run, out_dir: Path, files: Path, batch: AtomicBatch) -> dict[str, str]:

@@ -277,22 +277,31 @@ def finding_rules(r: SceneResult) -> list[str]:
     return [rule for k, rule in enumerate(rules) if rule and rule not in rules[:k]]
 
 
-def index_entry(n: int, r: SceneResult, group: int = ADAPTER_GROUP) -> dict:
-    """The compact record of one result in the page's index (full details live in data/<n>.js)."""
+def detail_files(run: Run) -> dict[str, int]:
+    """Scene id -> the number of the data file (data/<number>.js) that holds the details of every result of the
+    scene: one file per scene, opened together."""
+    return {sid: k for k, sid in enumerate(sorted({r.scene_id for r in run.results}))}
+
+
+def index_entry(n: int, r: SceneResult, group: int = ADAPTER_GROUP, data: int | None = None) -> dict:
+    """The compact record of one result in the page's index (full details live in data/<data>.js, the file of its
+    scene, see detail_files)."""
     counts = {name: c for name, c in r.counts.items() if name != CATEGORIES[0] and c > 0}
     message = r.message if len(r.message) <= MESSAGE_CHARS else r.message[:MESSAGE_CHARS - 1] + "\u2026"
     return {"n": n, "id": r.scene_id, "family": r.family, "sub": sub_family(r.scene_id), "backend": r.backend,
             "group": group, "verdict": r.verdict, "expectation": r.expectation, "reason": r.expectation_reason,
             "counts": counts, "pixels": sum(counts.values()), "worst": worst_difference(r), "message": message,
-            "rules": finding_rules(r)}
+            "rules": finding_rules(r), "d": data}
 
 
 def report_index(run: Run) -> dict:
     """The one JSON index the page loads: run facts, vocabularies and one compact entry per result."""
     kinds = {b["name"]: b.get("kind", "") for b in run.backends}
     results = run.results
+    files = detail_files(run)
     return {"run_id": run.run_id, "created": run.created, "verdicts": list(VERDICTS), "vocabulary": vocabulary(),
             "categories": list(CATEGORIES[1:]), "backends": backend_names(run),
             "families": sorted({r.family for r in results}),
             "rules": sorted({rule for r in results for rule in finding_rules(r)}),
-            "results": [index_entry(n, r, kind_group(kinds.get(r.backend, ""))) for n, r in enumerate(results)]}
+            "results": [index_entry(n, r, kind_group(kinds.get(r.backend, "")), files[r.scene_id])
+                        for n, r in enumerate(results)]}

@@ -1,8 +1,8 @@
 /* glconform report page: result list with filters and sorting, the scene panel (reference | actual | difference
  * | categories, zoom, blink) and the pixel inspector.
  *
- * No network: data arrives through <script> files (FILES/index.js once, FILES/data/<n>.js when a scene is opened)
- * because pages opened from file:// cannot fetch(). Pixel values come from raw planes packed in those files, not
+ * No network: data arrives through <script> files (FILES/index.js once; FILES/data/<d>.js, the details of every
+ * result of a scene, when one of them is opened), because pages opened from file:// cannot fetch(). Pixel values come from raw planes packed in those files, not
  * from the <img> elements: file:// images taint canvases, and canvases premultiply alpha.
  * Every text from the run is inserted with textContent, never as HTML. */
 (function () {
@@ -273,7 +273,8 @@
       if (details[n]) { ok(details[n]); return; }
       if (waiting[n]) { waiting[n].push({ ok: ok, fail: fail }); return; }
       waiting[n] = [{ ok: ok, fail: fail }];
-      var s = el('script', { src: FILES + '/data/' + n + '.js' });
+      var file = index.results[n] && index.results[n].d != null ? index.results[n].d : n;
+      var s = el('script', { src: FILES + '/data/' + file + '.js' });
       s.onerror = function () {
         (waiting[n] || []).forEach(function (w) { w.fail(new Error('cannot load ' + s.src)); });
         delete waiting[n];
