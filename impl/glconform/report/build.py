@@ -2,8 +2,8 @@
 data file with each of its results' details (packed pixels for the inspector and the loupe, the scene's geometry for
 the overlays; loaded only when the scene is opened), per result heat-map and category-overlay PNGs, each scene's
 JSON once, and a repro C program for the failing results of Mesa backends (for their other differing results, the
-`glconform repro` command that writes one). Several runs: one page with a column per run and what changed between consecutive runs.
-Everything is static files that work from file:// with no network.
+`glconform repro` command that writes one). Several runs: one page with a column per run and what changed between
+consecutive runs. Everything is static files that work from file:// with no network.
 
 A report's files are written as one batch (glconform.atomic.AtomicBatch): all of them to temporary names, flushed
 together, then renamed into place with index.html last, then what an earlier build left that this one did not write
