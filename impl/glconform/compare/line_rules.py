@@ -516,7 +516,8 @@ def rule4_joints(ctx: LineContext) -> list[Finding]:
         axis = "column" if mj == 0 else "row"
         prims = ctx.prim(i) + ctx.prim(j)
         joint = ctx.lines.vertices[i, 1] / ctx.s
-        where = f"segments {ctx.number(i)} and {ctx.number(j)} at their shared endpoint ({joint[0]:.2f}, {joint[1]:.2f})"
+        where = (f"segments {ctx.number(i)} and {ctx.number(j)} at their shared endpoint "
+                 f"({joint[0]:.2f}, {joint[1]:.2f})")
         m_joint = int(np.floor(joint[mj]))
         pid_i, xy_i, _ = ctx.frags_of(i)
         pid_j, xy_j, _ = ctx.frags_of(j)

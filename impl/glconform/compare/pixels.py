@@ -67,7 +67,8 @@ class TriangleRaster:
         index, xy, edges = kernels.triangle_fragment_edges(self.vertices, subset, self.bits, self.width,
                                                            self.height, _top_left(tie_rule), mask, every)
         v = self.vertices[subset]
-        area = (v[:, 1, 0] - v[:, 0, 0]) * (v[:, 2, 1] - v[:, 0, 1]) - (v[:, 2, 0] - v[:, 0, 0]) * (v[:, 1, 1] - v[:, 0, 1])
+        area = ((v[:, 1, 0] - v[:, 0, 0]) * (v[:, 2, 1] - v[:, 0, 1])
+                - (v[:, 2, 0] - v[:, 0, 0]) * (v[:, 1, 1] - v[:, 0, 1]))
         weights = edges / np.abs(area)[index][:, None]  # triangle_fragments' division, the same float64 values
         flip = area[index] < 0  # undo the reorientation: weights follow the caller's vertex order
         weights[flip] = weights[flip][:, [0, 2, 1]]
