@@ -47,11 +47,13 @@ def _window(scene: Scene, size: tuple[int, int], eye: np.ndarray) -> tuple[np.nd
 def _batches(points: np.ndarray) -> np.ndarray:
     """A render index per point such that points of one render are APART_PX apart (greedy colouring; the loop runs
     over vertices, a few hundred, never over pixels)."""
-    d = np.sqrt(((points[:, None, :] - points[None, :, :]) ** 2).sum(axis=2))
-    close = d < APART_PX
-    batch = np.full(len(points), -1)
-    for i in range(len(points)):
-        used = set(batch[close[i] & (batch >= 0)].tolist())
+    dx = points[:, None, 0] - points[None, :, 0]
+    dy = points[:, None, 1] - points[None, :, 1]
+    earlier, neighbour = np.nonzero(np.tril(np.sqrt(dx * dx + dy * dy) < APART_PX, -1))  # by point, then neighbour
+    start = np.searchsorted(earlier, np.arange(len(points) + 1))
+    batch = np.zeros(len(points), np.int64)  # a point with no earlier close neighbour takes the first render
+    for i in np.flatnonzero(start[1:] > start[:-1]).tolist():
+        used = set(batch[neighbour[start[i]:start[i + 1]]].tolist())
         b = 0
         while b in used:
             b += 1
