@@ -11,6 +11,9 @@ import numpy as np
 from .atomic import AtomicBatch, atomic_write_with
 
 
+FAST_COMPRESSION = 1  # zlib level of the images a run and its report write by the thousand (lossless at any level)
+
+
 class ImageFileError(ValueError):
     """An image file that cannot be read or written; the message names the file."""
 

@@ -27,7 +27,7 @@ import numpy as np
 
 from ..atomic import AtomicBatch
 from ..compare.verdict import CATEGORIES, CATEGORY_INDEX, FAIL, PASS
-from ..imagefile import ImageFileError, read_image, write_image
+from ..imagefile import FAST_COMPRESSION, ImageFileError, read_image, write_image
 from ..run.result import SceneResult
 from ..scene.io import scene_from_dict
 from . import changes as ch
@@ -42,7 +42,6 @@ from .repro import ReproError, repro_program, repro_target
 FILES_DIR = "_report"  # everything the report adds, kept apart from the run's own files
 STATIC_FILES = ("report.css", "report.js", "compare.js")
 CHANGE_COLOUR = (255, 23, 68)
-MAP_COMPRESSION = 1  # zlib level of the diagnostic maps the report draws: thousands per run, read once by a person
 
 
 def js_json(value) -> str:
@@ -182,7 +181,7 @@ def scene_detail(run: Run, n: int, r: SceneResult, out_dir: Path, files: Path, b
         elif expected.shape == actual.shape:
             heat, heat_max = heat_map(difference_magnitude(expected, actual))
             if heat_max > 0:
-                write_image(files / "img" / f"{n}-heat.png", heat, batch=batch, compression=MAP_COMPRESSION)
+                write_image(files / "img" / f"{n}-heat.png", heat, batch=batch, compression=FAST_COMPRESSION)
                 images["heat"] = url_to(files / "img" / f"{n}-heat.png", out_dir)
         else:
             warnings.append(f"reference is {expected.shape[1]}x{expected.shape[0]}, actual is "
@@ -195,7 +194,7 @@ def scene_detail(run: Run, n: int, r: SceneResult, out_dir: Path, files: Path, b
         if map_counts:
             base = expected if expected is not None else actual
             write_image(files / "img" / f"{n}-categories.png", category_overlay(categories, base), batch=batch,
-                        compression=MAP_COMPRESSION)
+                        compression=FAST_COMPRESSION)
             images["categories"] = url_to(files / "img" / f"{n}-categories.png", out_dir)
     linked = scene_files is not None and r.scene_id in scene_files
     scene = run.scenes.get(r.scene_id) or {}

@@ -35,7 +35,7 @@ from .store import COMPLETE, INTERRUPTED, ResultLog, RunSettings, new_run_id as 
 from .workers import LostWorker, run_parallel
 from .expectations import NEW_FAILURE, Expectations, load_expectations
 from .golden import TIE_RULE, GoldenError, GoldenStore, expected_image, golden_key
-from ..imagefile import write_image
+from ..imagefile import FAST_COMPRESSION, write_image
 from ..reference import DEFAULT_READING, Reading
 from ..scene import Scene, scene_hash, scene_to_dict
 
@@ -174,7 +174,7 @@ class RunWriter:
             if rel not in self._expected_written:
                 path = contained(self.run_dir, rel)
                 if not path.is_file():  # written by this process, another worker or the run this one resumes
-                    write_image(path, expected, batch=batch)
+                    write_image(path, expected, batch=batch, compression=FAST_COMPRESSION)
                 self._expected_written.add(rel)
             result.images["expected"] = str(rel)
         if actual is None:
@@ -185,13 +185,13 @@ class RunWriter:
             result.images["actual"] = result.images["expected"]  # identical: one file serves both
             return
         out = contained(self.run_dir, folder)
-        write_image(out / "actual.png", actual, batch=batch)
+        write_image(out / "actual.png", actual, batch=batch, compression=FAST_COMPRESSION)
         result.images["actual"] = str(folder / "actual.png")
         if expected is not None and categories is not None and result.verdict != PASS \
                 and expected.shape == actual.shape:
             diff = np.abs(expected.astype(np.int16) - actual.astype(np.int16)).max(axis=2).astype(np.uint8)
-            write_image(out / "difference.png", diff, batch=batch)
-            write_image(out / "categories.png", categories.astype(np.uint8), batch=batch)
+            write_image(out / "difference.png", diff, batch=batch, compression=FAST_COMPRESSION)
+            write_image(out / "categories.png", categories.astype(np.uint8), batch=batch, compression=FAST_COMPRESSION)
             result.images["difference"] = str(folder / "difference.png")
             result.images["categories"] = str(folder / "categories.png")
 
