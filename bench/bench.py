@@ -182,7 +182,12 @@ def main() -> int:
     parser.add_argument("--section", action="append", choices=SECTIONS, help="run only these (repeatable)")
     args = parser.parse_args()
     wanted = set(args.section or SECTIONS)
-    print(f"bench: {load()}, {os.cpu_count()} CPUs", flush=True)
+    # the allocator of the processes the product renders and compares in (a run's workers, the GL workers): every
+    # in-process figure here is the renderer's own speed, not the page faults of fresh mappings
+    from glconform.backends.worker import keep_heap_memory
+    keep_heap_memory()
+    print(f"bench: {load()}, {os.cpu_count()} CPUs; allocator as in glconform's workers "
+          "(backends.worker.keep_heap_memory)", flush=True)
     llvm = open_llvmpipe() if wanted & {"examples", "suite", "scaling", "compare"} else None
     bits = llvm.describe().subpixel_bits if llvm else 8
     fixed = []

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from ..backends.worker import describe_exit
+from ..backends.worker import describe_exit, keep_heap_memory
 from ..compare.verdict import ERROR
 from ..scene import Scene
 from .expectations import load_expectations
@@ -37,6 +37,7 @@ def _child(target: Callable, conn) -> None:
     ("done", spec); progress labels are plain strings; an error is ("failed", message) and the worker exits."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # inherited by the GL workers it starts: Ctrl-C is the parent's
     signal.signal(signal.SIGTERM, _stop)  # the parent stopping the run: commit and log what is finished, then exit
+    keep_heap_memory()  # the reference's images and the comparator's arrays from kept heap pages, as in GL workers
     while (task := conn.recv()) is not None:
         spec, args = task
         try:
