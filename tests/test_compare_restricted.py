@@ -12,7 +12,7 @@ from glconform.compare import compare
 from glconform.compare.error_model import pixel_bounds
 from glconform.compare.pixels import TriangleRaster
 from glconform.compare.proximity import TILE, near_any, near_points, segment_neighbourhood, segments_near_segments
-from glconform.compare.verdict import FAIL, PASS
+from glconform.compare.verdict import FAIL, PASS, PASS_ALLOWED
 from glconform.reference import render
 from glconform.reference.geometry import window_primitives
 from glconform.reference.triangles import TIE_RULES, triangle_fragments
@@ -263,3 +263,20 @@ def test_a_finding_of_a_restricted_context_names_the_segment_by_its_index_in_the
     rule1 = [f for f in result.verdict.findings if f.rule == "rule 1"]
     assert len(rule1) == 1 and rule1[0].message.startswith("rule 1: segment 30 (draw 0, primitive 30: ")
     assert rule1[0].reference_pixels == ((60, 183),)
+
+
+def test_an_end_fragment_omitted_among_many_segments_is_an_allowed_deviation():
+    # the forty segments again: segment 30 without its last fragment is rule 2's one-fragment allowance at an end
+    # (14.5.1), judged among its neighbours only: a pass, the pixel an allowed deviation
+    ends = [(p(2.2, 6 * k + 3.4), p(120.2, 6 * k + 3.4)) for k in range(40)]
+    size = 256
+    scene = Scene(id="lines/forty", width=size, height=size, projection=pixel_ortho(size, size),
+                  draws=(Draw(mode="lines", positions=tuple(v for e in ends for v in e), colors=(RED,) * 80),))
+    expected = render(scene)
+    row = 6 * 30 + 3
+    last = int(np.flatnonzero(expected[row, :, 0])[-1])
+    actual = expected.copy()
+    actual[row, last] = CLEAR
+    result = compare(scene, expected, actual, flip="never")
+    assert result.verdict.verdict == PASS_ALLOWED and result.verdict.counts == {"diamond-exit: allowed": 1}
+    assert result.category_map[row, last] == 1 and int(np.count_nonzero(result.category_map)) == 1
