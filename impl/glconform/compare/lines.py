@@ -140,6 +140,7 @@ def _asked(ctx: LineContext, relevant: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
 
 RESTRICT_BELOW = 0.25  # a context keeps only the segments near the checked ones when those are this share or fewer
+RESTRICT_PAIRS = 1 << 22  # (checked, segment) box tests segments_near_segments may make at once (dense, ~16 MB)
 
 
 def _restricted(ctx: LineContext, asked: np.ndarray, checked: np.ndarray | None) -> LineContext:
@@ -148,8 +149,9 @@ def _restricted(ctx: LineContext, asked: np.ndarray, checked: np.ndarray | None)
     checked segment (an asked pixel is within reach of one, or differs, and then a segment near it is checked), so
     the segments within that distance (segments_near_segments) hold every candidate at the asked pixels and every
     diamond-exit fragment there. The others are left out, with their fragments and groups; the rules see the same
-    candidates and name segments by their index in the scene (LineContext.segment_ids). Otherwise ctx itself."""
-    if checked is None or len(checked) > RESTRICT_BELOW * ctx.n_seg:
+    candidates and name segments by their index in the scene (LineContext.segment_ids). Otherwise (and where the
+    box tests would exceed RESTRICT_PAIRS) ctx itself."""
+    if checked is None or len(checked) > RESTRICT_BELOW * ctx.n_seg or len(checked) * ctx.n_seg > RESTRICT_PAIRS:
         return ctx
     reach = CAPTURE_PX + (ctx.width - 1) / 2
     v0, v1 = ctx.lines.vertices[:, 0] / ctx.s, ctx.lines.vertices[:, 1] / ctx.s
