@@ -249,12 +249,17 @@ def test_a_local_difference_is_judged_on_the_segments_near_it_as_on_all_of_them(
     assert sum(used) >= 6  # most of them were judged on part of their segments
 
 
+def _forty_segments() -> Scene:
+    """Forty x-major segments 6 px apart (rows 6k + 3) in 256^2: a difference on one is judged among its neighbours
+    only (compare.lines._restricted)."""
+    ends = [(p(2.2, 6 * k + 3.4), p(120.2, 6 * k + 3.4)) for k in range(40)]
+    return Scene(id="lines/forty", width=256, height=256, projection=pixel_ortho(256, 256),
+                 draws=(Draw(mode="lines", positions=tuple(v for e in ends for v in e), colors=(RED,) * 80),))
+
+
 def test_a_finding_of_a_restricted_context_names_the_segment_by_its_index_in_the_scene():
     # forty x-major segments 6 px apart; a missing inner fragment of segment 30 is judged among its neighbours only
-    ends = [(p(2.2, 6 * k + 3.4), p(120.2, 6 * k + 3.4)) for k in range(40)]
-    size = 256
-    scene = Scene(id="lines/forty", width=size, height=size, projection=pixel_ortho(size, size),
-                  draws=(Draw(mode="lines", positions=tuple(v for e in ends for v in e), colors=(RED,) * 80),))
+    scene = _forty_segments()
     expected = render(scene)
     actual = expected.copy()
     actual[6 * 30 + 3, 60] = CLEAR
@@ -268,10 +273,7 @@ def test_a_finding_of_a_restricted_context_names_the_segment_by_its_index_in_the
 def test_an_end_fragment_omitted_among_many_segments_is_an_allowed_deviation():
     # the forty segments again: segment 30 without its last fragment is rule 2's one-fragment allowance at an end
     # (14.5.1), judged among its neighbours only: a pass, the pixel an allowed deviation
-    ends = [(p(2.2, 6 * k + 3.4), p(120.2, 6 * k + 3.4)) for k in range(40)]
-    size = 256
-    scene = Scene(id="lines/forty", width=size, height=size, projection=pixel_ortho(size, size),
-                  draws=(Draw(mode="lines", positions=tuple(v for e in ends for v in e), colors=(RED,) * 80),))
+    scene = _forty_segments()
     expected = render(scene)
     row = 6 * 30 + 3
     last = int(np.flatnonzero(expected[row, :, 0])[-1])
