@@ -10,7 +10,7 @@ from ..backends.base import BackendError, BackendInfo, missing_features
 from ..reference.framebuffer import compose, to_unorm8
 from ..reference.geometry import Primitives, window_primitives
 from ..scene import Scene
-from .algorithms import bresenham_line, dda_line, edge_walk_triangle
+from .algorithms import bresenham_line, dda_line, edge_walk_triangles
 
 _FEATURES = frozenset({"lines", "line_loops", "triangles", "flat_shading", "additive_blend"})
 
@@ -50,8 +50,9 @@ class ClassicBackend:
     def line_fragments(self, start: np.ndarray, end: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
-    def triangle_fragments(self, vertices: np.ndarray, width: int, height: int) -> np.ndarray:
-        return edge_walk_triangle(vertices, width, height)
+    def triangle_fragments(self, vertices: np.ndarray, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
+        """(triangle index, xy) of the fragments of every triangle of vertices ((n, 3, 2), device coordinates)."""
+        return edge_walk_triangles(vertices, width, height)
 
     def render(self, scene: Scene) -> np.ndarray:
         missing = missing_features(self.describe(), scene)
@@ -59,16 +60,16 @@ class ClassicBackend:
             raise BackendError(f"{self.name} does not support {', '.join(missing)}")
         lines, tris, _ = window_primitives(scene, 8)
         pixel, color, order = [], [], []
-        for prims, scan, colors in ((lines, None, _line_colors), (tris, self.triangle_fragments, _triangle_colors)):
-            pieces = []
-            for i in range(len(prims.order)):  # per primitive; each scan converter is vectorized over its pixels
-                w = prims.window[i, :, :2] - 0.5
-                frags = self.line_fragments(w[0], w[1]) if scan is None else scan(w, scene.width, scene.height)
-                pieces.append((np.full(len(frags), i, np.int64), frags))
-            if not pieces:
+        for prims, colors in ((lines, _line_colors), (tris, _triangle_colors)):
+            if len(prims.order) == 0:
                 continue
-            index = np.concatenate([p[0] for p in pieces])
-            xy = np.concatenate([p[1] for p in pieces]).reshape(-1, 2)
+            device = prims.window[:, :, :2] - 0.5
+            if prims is tris:
+                index, xy = self.triangle_fragments(device, scene.width, scene.height)
+            else:
+                pieces = [self.line_fragments(w[0], w[1]) for w in device]  # per segment; each one vectorized
+                index = np.repeat(np.arange(len(pieces)), [len(f) for f in pieces])
+                xy = np.concatenate(pieces).reshape(-1, 2)
             inside = (xy[:, 0] >= 0) & (xy[:, 0] < scene.width) & (xy[:, 1] >= 0) & (xy[:, 1] < scene.height)
             index, xy = index[inside], xy[inside]
             pixel.append(xy[:, 1] * scene.width + xy[:, 0])
