@@ -309,10 +309,43 @@ def _triangle_primitives(scene: Scene, parts: list, subpixel_bits: int) -> Primi
         primitive_index=np.concatenate([p[5] for p in parts]).astype(np.int64))
 
 
+# window_primitives' results kept per process, up to this many bytes of arrays: a run checks each scene on several
+# backends in one process, and the textbook backends, the comparator and the error model each ask for its
+# primitives. Keyed by the scene's value (a frozen dataclass: equal scenes sent with different tasks share one
+# entry); entries are never evicted (a run meets its scenes in the same order per backend, where evicting the
+# oldest would keep none), so past the budget new scenes are computed each time.
+PRIMITIVES_MEMO_BYTES = 256 << 20
+_memo: dict[tuple, tuple[Primitives, Primitives, AttributeLayout]] = {}
+_memo_bytes = 0
+
+
 def window_primitives(scene: Scene, subpixel_bits: int = 8, reading: Reading = DEFAULT_READING
                       ) -> tuple[Primitives, Primitives, AttributeLayout]:
     """All lines and all triangles of the scene in window space, in submission order (reading: how lighting takes
-    the readings GL 2.1 leaves open)."""
+    the readings GL 2.1 leaves open). The arrays are shared between callers and read-only."""
+    global _memo_bytes
+    key = (scene, subpixel_bits, reading)
+    try:
+        found = _memo.get(key)
+    except TypeError:  # a parameter value that cannot be hashed: nothing to share it by
+        key = found = None
+    if found is not None:
+        return found
+    found = _window_primitives(scene, subpixel_bits, reading)
+    size = 0
+    for prims in found[:2]:
+        for a in vars(prims).values():
+            if isinstance(a, np.ndarray):
+                a.setflags(write=False)
+                size += a.nbytes
+    if key is not None and _memo_bytes + size <= PRIMITIVES_MEMO_BYTES:
+        _memo[key] = found
+        _memo_bytes += size
+    return found
+
+
+def _window_primitives(scene: Scene, subpixel_bits: int, reading: Reading
+                       ) -> tuple[Primitives, Primitives, AttributeLayout]:
     layout = attribute_layout(scene)
     proj = np.asarray(scene.projection, dtype=np.float64)
     mv = np.asarray(scene.modelview, dtype=np.float64)
