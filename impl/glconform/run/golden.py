@@ -5,6 +5,9 @@ fill convention that backend was found to use (glconform.convention)."""
 
 from __future__ import annotations
 
+import errno
+import os
+import stat
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -48,6 +51,36 @@ def golden_path(root: Path, scene_id: str, bits: int, tie_rule: str = TIE_RULE) 
     return contained(root, Path(golden_key(bits, tie_rule)) / f"{scene_id}.png")
 
 
+# Golden images decoded once per process, up to this many bytes: a run's worker checks several backends, and each
+# compares with the same goldens. Keyed by the file's identity (inode, size, modification time), so a golden
+# rewritten on disk is read again; images are read-only.
+GOLDEN_MEMO_BYTES = 64 << 20
+_decoded: dict[tuple, tuple[np.ndarray, dict[str, str]]] = {}
+_decoded_bytes = 0
+
+
+def _read_golden(path: Path) -> tuple[np.ndarray, dict[str, str]]:
+    """read_image(path), from the memo while the file is unchanged; FileNotFoundError when it is not a file."""
+    global _decoded_bytes
+    try:
+        st = os.stat(path)
+    except OSError as e:
+        if e.errno in (errno.ENOENT, errno.ENOTDIR, errno.EBADF, errno.ELOOP):  # what Path.is_file() calls absent
+            raise FileNotFoundError(path) from None
+        raise
+    if not stat.S_ISREG(st.st_mode):
+        raise FileNotFoundError(path)
+    key = (str(path), st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns)
+    if key not in _decoded:
+        image, meta = read_image(path)
+        image.flags.writeable = False
+        if _decoded_bytes + image.nbytes > GOLDEN_MEMO_BYTES:
+            return image, meta
+        _decoded[key] = image, meta
+        _decoded_bytes += image.nbytes
+    return _decoded[key]
+
+
 @dataclass
 class GoldenStore:
     root: Path
@@ -56,11 +89,11 @@ class GoldenStore:
         """The golden image of a scene, checked against the scene's current hash (content_hash: scene_hash(scene)
         when the caller has it already)."""
         path = golden_path(self.root, scene.id, bits, tie_rule)
-        if not path.is_file():
-            raise GoldenError(f"{path}: golden reference missing for {scene.id} ({bits} subpixel bits, {tie_rule}); "
-                              f"run: glconform references update --missing")
         try:
-            image, meta = read_image(path)
+            image, meta = _read_golden(path)
+        except FileNotFoundError:
+            raise GoldenError(f"{path}: golden reference missing for {scene.id} ({bits} subpixel bits, {tie_rule}); "
+                              f"run: glconform references update --missing") from None
         except ImageFileError as e:
             raise GoldenError(f"{e}; regenerate it with: glconform references update --changed") from None
         want = content_hash or scene_hash(scene)

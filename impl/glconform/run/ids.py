@@ -8,6 +8,7 @@ segment. Every path built from an id (run directories, golden references, a run'
 
 from __future__ import annotations
 
+import os
 import re
 from pathlib import Path
 
@@ -45,7 +46,7 @@ def contained(root: str | Path, relative: str | Path) -> Path:
     if relative.is_absolute() or ".." in relative.parts:
         raise IdError(f"{shown(str(relative))}: a path inside {root} may not be absolute or contain '..'")
     path = root / relative
-    base = root.resolve()
-    if not path.resolve().is_relative_to(base):
-        raise IdError(f"{path}: resolves to {path.resolve()}, outside {base}")
+    base, resolved = os.path.realpath(root), os.path.realpath(path)  # a run checks thousands: strings, not Paths
+    if resolved != base and not resolved.startswith(os.path.join(base, "")):
+        raise IdError(f"{path}: resolves to {resolved}, outside {base}")
     return path
