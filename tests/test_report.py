@@ -248,18 +248,6 @@ def test_category_overlay_colours_and_counts():
     assert tuple(category_overlay(c2)[0, 0, :3]) == (255, 255, 255)
 
 
-def test_written_maps_are_top_down_files(run_dir):
-    """Window y = 4 is PNG row H-1-4 = 1 (read with Pillow, independently of the writer)."""
-    Image = pytest.importorskip("PIL.Image", reason="install: pip install Pillow")
-    build_report(run_dir)
-    heat = np.asarray(Image.open(run_dir / "_report" / "img" / "1-heat.png").convert("RGBA"))
-    assert tuple(heat[H - 1 - 4, 6]) == (197, 65, 73, 255)
-    assert tuple(heat[H - 1 - 1, 2]) == (252, 255, 164, 255)
-    assert tuple(heat[4, 6]) == (0, 0, 0, 255)
-    cats = np.asarray(Image.open(run_dir / "_report" / "img" / "1-categories.png").convert("RGBA"))
-    assert tuple(cats[H - 1 - 4, 6]) == (213, 0, 249, 255)
-
-
 def test_detail_planes_hold_exact_pixels(run_dir):
     build_report(run_dir)
     d = result_detail(run_dir / "_report", 1)
@@ -269,7 +257,7 @@ def test_detail_planes_hold_exact_pixels(run_dir):
     cats = unpack_plane(d["planes"]["categories"]["data"], W, H, 1)
     assert cats[4, 6] == VIOLATION and cats[1, 2] == ALLOWED and int((cats > 0).sum()) == 2
     assert d["heat_max"] == 255 and d["map_counts"] == {"diamond-exit: allowed": 1, "diamond-exit: violation": 1}
-    assert set(d["images"]) == {"expected", "actual", "heat", "categories"}
+    assert set(d["images"]) == {"expected", "actual"}  # the page draws the heat map and overlay from the planes
     assert d["images"]["actual"] == "images/1-actual.png"
     assert d["result"]["parameters"] == {"slope": 0.37, "octant": 3}
     # identical images get no heat map and no overlay, only the two originals
@@ -285,7 +273,8 @@ def test_report_into_another_directory_links_back_to_the_run(run_dir, tmp_path):
     assert page == tmp_path / "out" / "deep" / "index.html"
     d = result_detail(page.parent / "_report", 1)
     assert d["images"]["actual"] == "../../run/images/1-actual.png"
-    assert (page.parent / d["images"]["heat"]).is_file()
+    assert (page.parent / d["images"]["actual"]).is_file()
+    assert not (page.parent / "_report" / "img").exists()  # no per-result picture files: the page draws them
     assert url_to(Path("/a/b#c?.png"), Path("/a")) == "b%23c%3F.png"
 
 

@@ -9,10 +9,12 @@ from urllib.parse import unquote
 
 import pytest
 
-from test_report import EVIL_ID, H, result, standard_results, two_runs, write_run
+import numpy as np
+from test_report import EVIL_ID, H, W, base_images, result, standard_results, two_runs, write_run
 
 from glconform.compare.verdict import FAIL, PASS
 from glconform.report import build_comparison, build_report
+from glconform.report.images import category_overlay, difference_magnitude, heat_map
 
 
 webdriver = pytest.importorskip("selenium.webdriver", reason="install: pip install selenium")
@@ -158,6 +160,32 @@ def test_pixel_inspector_reports_known_pixels(browser, report, tmp_path):
     assert text(browser, "heat-max") == "255"
     browser.save_screenshot(str(tmp_path / "scene-panel.png"))
     assert (tmp_path / "scene-panel.png").stat().st_size > 10_000
+
+
+def drawn_pixels(driver, kind: str) -> np.ndarray:
+    """The (H, W, 4) pixels of a view's picture as the page drew it, top row first."""
+    WebDriverWait(driver, 10).until(lambda d: d.execute_script(
+        f"var i = document.querySelector('#view-{kind} img'); return i.complete && i.naturalWidth === {W};"))
+    return np.array(driver.execute_script(f"""
+        var i = document.querySelector('#view-{kind} img'), c = document.createElement('canvas');
+        c.width = i.naturalWidth; c.height = i.naturalHeight;
+        var ctx = c.getContext('2d');
+        ctx.drawImage(i, 0, 0);
+        return Array.from(ctx.getImageData(0, 0, c.width, c.height).data);"""), np.uint8).reshape(H, W, 4)
+
+
+def test_heat_map_and_overlay_drawn_in_the_page_are_the_python_maps(browser, report):
+    """The page draws both from the pixel planes: images.heat_map's pixels exactly, and images.category_overlay's
+    (its categories exactly, the dimmed reference under them within 1 LSB: the luma's float order may differ);
+    window row y is picture row H - 1 - y."""
+    open_scene(browser, report, 1)  # lines/b: see test_report.base_images
+    e, a, c = base_images()
+    heat, peak = heat_map(difference_magnitude(e, a))
+    assert peak == 255 and len(np.unique(heat.reshape(-1, 4), axis=0)) >= 3
+    assert np.array_equal(drawn_pixels(browser, "heat"), heat[::-1])
+    drawn, overlay, painted = drawn_pixels(browser, "categories"), category_overlay(c, e)[::-1], (c > 0)[::-1]
+    assert painted.sum() == 2 and np.array_equal(drawn[painted], overlay[painted])
+    assert np.abs(drawn.astype(int) - overlay).max() <= 1
 
 
 def test_blink_swaps_reference_and_actual(browser, report):

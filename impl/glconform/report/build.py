@@ -27,12 +27,12 @@ import numpy as np
 
 from ..atomic import AtomicBatch
 from ..compare.verdict import CATEGORIES, CATEGORY_INDEX, FAIL, PASS
-from ..imagefile import FAST_COMPRESSION, ImageFileError, read_image, write_image
+from ..imagefile import ImageFileError, read_image, write_image
 from ..run.result import SceneResult
 from ..scene.io import scene_from_dict
 from . import changes as ch
-from .images import (CATEGORY_COLOURS, HEAT_FLOOR, HEAT_STOPS, category_counts, category_overlay,
-                     difference_magnitude, heat_map, hex_colour, pack_plane)
+from .images import (CATEGORY_COLOURS, HEAT_FLOOR, HEAT_STOPS, LUMA_WEIGHTS, OVERLAY_GAIN, OVERLAY_GREY,
+                     category_counts, category_overlay, difference_magnitude, hex_colour, pack_plane)
 from .geometry import scene_geometry
 from .model import (EXPECTATIONS, VERDICT_KEYS, ReportError, Run, add_to_cell, backend_names, backends_table,
                     category_totals, detail_files, empty_cell, conformance_matrix, load_run, report_index,
@@ -160,9 +160,10 @@ def _plane(image: np.ndarray | None) -> dict | None:
     return {"width": int(image.shape[1]), "height": int(image.shape[0]), "data": pack_plane(image)}
 
 
-def scene_detail(run: Run, n: int, r: SceneResult, out_dir: Path, files: Path, batch: AtomicBatch,
-                 run_images: RunImages, scene_files: dict[str, str] | None = None) -> dict:
-    """Everything the scene panel shows for result n; writes its heat map and category overlay PNGs.
+def scene_detail(run: Run, n: int, r: SceneResult, out_dir: Path, run_images: RunImages,
+                 scene_files: dict[str, str] | None = None) -> dict:
+    """Everything the scene panel shows for result n (the page draws its heat map and category overlay from the
+    planes, as images.heat_map and images.category_overlay do).
     scene_files: scene id -> URL of the scene's JSON, written once per scene and linked from every result of it
     (lit scenes carry thousands of vertices: embedding them per result would repeat them per backend)."""
     warnings: list[str] = []
@@ -174,28 +175,18 @@ def scene_detail(run: Run, n: int, r: SceneResult, out_dir: Path, files: Path, b
     for kind, image in (("expected", expected), ("actual", actual)):
         if image is not None:
             images[kind] = url_to(run.run_dir / r.images[kind], out_dir)
-    heat_max = None
+    heat_max = None  # the page draws the heat map (and the category overlay) from the planes, as heat_map does
     if expected is not None and actual is not None:
         if r.images["expected"] == r.images["actual"]:
             heat_max = 0  # the run wrote one file for both: identical pixels, no heat map
         elif expected.shape == actual.shape:
-            heat, heat_max = heat_map(difference_magnitude(expected, actual))
-            if heat_max > 0:
-                write_image(files / "img" / f"{n}-heat.png", heat, batch=batch, compression=FAST_COMPRESSION)
-                images["heat"] = url_to(files / "img" / f"{n}-heat.png", out_dir)
+            heat_max = int(difference_magnitude(expected, actual).max(initial=0))
         else:
             warnings.append(f"reference is {expected.shape[1]}x{expected.shape[0]}, actual is "
                             f"{actual.shape[1]}x{actual.shape[0]}: no difference map")
     elif r.images.get("difference") and (run.run_dir / r.images["difference"]).is_file():
         images["difference"] = url_to(run.run_dir / r.images["difference"], out_dir)
-    map_counts = {}
-    if categories is not None:
-        map_counts = category_counts(categories)
-        if map_counts:
-            base = expected if expected is not None else actual
-            write_image(files / "img" / f"{n}-categories.png", category_overlay(categories, base), batch=batch,
-                        compression=FAST_COMPRESSION)
-            images["categories"] = url_to(files / "img" / f"{n}-categories.png", out_dir)
+    map_counts = category_counts(categories) if categories is not None else {}
     linked = scene_files is not None and r.scene_id in scene_files
     scene = run.scenes.get(r.scene_id) or {}
     planes = {kind: run_images.plane(r, kind, image)
@@ -350,6 +341,8 @@ def _write_index(run: Run, out_dir: Path, files: Path, batch: AtomicBatch) -> No
     index["category_colours"] = {name: hex_colour(CATEGORY_COLOURS[name]) for name in CATEGORIES}
     index["heat_gradient"] = heat_gradient()
     index["heat_floor"] = HEAT_FLOOR
+    index["heat_stops"] = [[position, list(rgb)] for position, rgb in HEAT_STOPS]  # the page draws heat maps
+    index["overlay"] = {"grey": OVERLAY_GREY, "gain": OVERLAY_GAIN, "luma": list(LUMA_WEIGHTS)}
     # pixels in these categories do not fail a scene: "next worst pixel" visits them after the failing ones
     index["lenient_categories"] = [CATEGORY_INDEX["match"], CATEGORY_INDEX["diamond-exit: allowed"]]
     _write(batch, files / "index.js", f"glconform.registerIndex({js_json(index)});\n")
@@ -444,14 +437,14 @@ def _write_part(run: Run, numbers: list[int], results: list[SceneResult], place:
 
 def _write_results(run: Run, numbers: list[int], results: list[SceneResult], place: ReportPlace,
                    scenes: dict | None, batch: AtomicBatch) -> None:
-    """Each result's detail (scene_detail) with its heat map, category overlay, geometry and repro program, in
+    """Each result's detail (scene_detail) with its geometry and repro program, in
     the data file of its scene (one per scene: results come scene by scene); results[i] is result numbers[i] of
     the run."""
     extras = Extras(run, place.out_dir, place.files, batch, scenes, place.scene_numbers)
     run_images = RunImages(run)
     lines: list[str] = []
     for k, (n, r) in enumerate(zip(numbers, results)):
-        detail = scene_detail(run, n, r, place.out_dir, place.files, batch, run_images, place.scene_files)
+        detail = scene_detail(run, n, r, place.out_dir, run_images, place.scene_files)
         detail["geometry_file"] = extras.overlay(r, detail["bits"]["reference"])
         detail["repro"], detail["repro_command"] = extras.repro(n, r, place.scene_files.get(r.scene_id))
         detail["backend_info"] = next((b for b in run.backends if b["name"] == r.backend), {"name": r.backend})

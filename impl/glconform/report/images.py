@@ -41,6 +41,9 @@ CATEGORY_COLOURS = {
     "interpolation": (124, 77, 255),
     "w ignored": (174, 234, 0),
 }
+# The category overlay's background: the base image's Rec. 709 luma, dimmed to OVERLAY_GREY + OVERLAY_GAIN * luma
+OVERLAY_GREY, OVERLAY_GAIN = 24, 0.3
+LUMA_WEIGHTS = (0.2126, 0.7152, 0.0722)
 UNKNOWN_COLOUR = (255, 255, 255)  # a category index outside CATEGORIES (a corrupt map) shows white
 _PALETTE = np.array([CATEGORY_COLOURS[name] for name in CATEGORIES] + [UNKNOWN_COLOUR], np.uint8)
 
@@ -59,7 +62,8 @@ def difference_magnitude(expected: np.ndarray, actual: np.ndarray) -> np.ndarray
 
 def heat_map(diff: np.ndarray) -> tuple[np.ndarray, int]:
     """An RGBA heat map of a (H, W) difference, stretched so the largest difference is the top colour.
-    Returns the image and that largest difference (the scale's upper label)."""
+    Returns the image and that largest difference (the scale's upper label). The report's page draws the same
+    map from its pixel planes (report.js heatUrl, the same stops, floor and rounding)."""
     peak = int(diff.max()) if diff.size else 0
     t = np.zeros(diff.shape, np.float64)
     if peak > 0:
@@ -78,10 +82,10 @@ def category_overlay(categories: np.ndarray, base: np.ndarray | None = None) -> 
     cats = np.minimum(categories.astype(np.intp), len(CATEGORIES))
     out = np.empty(categories.shape + (4,), np.uint8)
     if base is not None and base.shape[:2] == categories.shape:
-        luma = base[..., :3].astype(np.float64) @ np.array([0.2126, 0.7152, 0.0722])
-        grey = np.rint(24 + luma * 0.3).astype(np.uint8)
+        luma = base[..., :3].astype(np.float64) @ np.array(LUMA_WEIGHTS)
+        grey = np.rint(OVERLAY_GREY + luma * OVERLAY_GAIN).astype(np.uint8)
     else:
-        grey = np.full(categories.shape, 24, np.uint8)
+        grey = np.full(categories.shape, OVERLAY_GREY, np.uint8)
     out[..., :3] = grey[..., None]
     painted = cats > 0
     out[painted, :3] = _PALETTE[cats[painted]]

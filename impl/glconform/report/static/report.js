@@ -382,6 +382,7 @@
         state.px = px;
         state.geo = got[1];
         state.order = px.order;
+        drawDerived(d, px);
         $('worst-label').textContent = px.order.length ? px.order.length + ' differing pixels' :
           'no differing pixels';
         drawOverlays();
@@ -539,7 +540,8 @@
     var size = p.expected || p.actual;
     var heatExtra = { missing: d.heat_max === 0 ? 'identical: no differing pixel' :
                       'no difference map (an image is missing or the sizes differ)' };
-    if (u.heat) {
+    var heat = d.heat_max > 0 && p.expected && p.actual;  // drawn from the planes once they are inflated
+    if (heat) {
       var bar = el('div', { cls: 'scale-bar' });
       bar.style.background = index.heat_gradient;
       var floorPct = (index.heat_floor * 100).toFixed(1) + '%';
@@ -560,10 +562,11 @@
     return el('div', { cls: 'views' },
       figure('expected', 'reference', u.expected, p.expected, { missing: 'no reference image' }),
       actualView,
-      u.heat ? figure('heat', 'difference', u.heat, size, heatExtra) :
+      heat ? figure('heat', 'difference', BLANK, size, heatExtra) :
         u.difference ? figure('heat', 'difference (from the run)', u.difference, size, {}) :
           figure('heat', 'difference', null, null, heatExtra),
-      figure('categories', 'categories', u.categories, p.categories, catExtra));
+      figure('categories', 'categories', p.categories && Object.keys(d.map_counts).length ? BLANK : null,
+             p.categories, catExtra));
   }
 
   function kvTable(obj, id) {
@@ -960,16 +963,84 @@
     return 255 / cur.px.peak;
   }
 
-  function stretchedUrl(plane) {
-    var c = el('canvas', { width: String(plane.width), height: String(plane.height) }), ctx = c.getContext('2d');
-    var img = ctx.createImageData(plane.width, plane.height), s = stretchScale(), w = plane.width, h = plane.height;
+  // an empty picture for the heat map and the overlay until the planes they are drawn from are inflated
+  var BLANK = 'data:image/gif;base64,R0lGODlhAQABAIAAAAAAAP///yH5BAEAAAAALAAAAAABAAEAAAIBRAA7';
+
+  function planeUrl(w, h, paint) {
+    // an opaque w x h PNG: paint(i, rgba, o) sets the RGB of plane pixel i (bottom-up rows) at rgba[o..o+2]
+    var c = el('canvas', { width: String(w), height: String(h) }), ctx = c.getContext('2d');
+    var img = ctx.createImageData(w, h);
     for (var i = 0; i < w * h; i++) {
       var x = i % w, y = (i - x) / w, o = 4 * ((h - 1 - y) * w + x);
-      for (var k = 0; k < 3; k++) img.data[o + k] = Math.min(255, Math.round(plane.data[4 * i + k] * s));
+      paint(i, img.data, o);
       img.data[o + 3] = 255;
     }
     ctx.putImageData(img, 0, 0);
     return c.toDataURL();
+  }
+
+  function stretchedUrl(plane) {
+    var s = stretchScale();
+    return planeUrl(plane.width, plane.height, function (i, out, o) {
+      for (var k = 0; k < 3; k++) out[o + k] = Math.min(255, Math.round(plane.data[4 * i + k] * s));
+    });
+  }
+
+  function rint(v) {  // numpy's rint (halves to even), as the report's Python side rounds
+    var r = Math.round(v);
+    return r - v === 0.5 && r % 2 !== 0 ? r - 1 : r;
+  }
+
+  function interp(x, xs, ys) {  // numpy.interp's arithmetic, for the heat map's stops
+    var last = xs.length - 1, j = 0;
+    if (x <= xs[0]) return ys[0];
+    if (x >= xs[last]) return ys[last];
+    while (x >= xs[j + 1]) j++;
+    return (ys[j + 1] - ys[j]) / (xs[j + 1] - xs[j]) * (x - xs[j]) + ys[j];
+  }
+
+  function heatUrl(px, peak) {
+    // images.heat_map: the per-pixel difference stretched to the worst pixel, from HEAT_FLOOR up, through the stops
+    var stops = index.heat_stops, xs = stops.map(function (s) { return s[0]; }), lut = new Uint8Array(3 * 256);
+    for (var v = 0; v < 256; v++) {
+      var t = v > 0 ? index.heat_floor + (1 - index.heat_floor) * (v / peak) : 0;
+      for (var c = 0; c < 3; c++) lut[3 * v + c] = rint(interp(t, xs, stops.map(function (s) { return s[1][c]; })));
+    }
+    return planeUrl(px.expected.width, px.expected.height, function (i, out, o) {
+      var k = 3 * px.diff[i];
+      out[o] = lut[k]; out[o + 1] = lut[k + 1]; out[o + 2] = lut[k + 2];
+    });
+  }
+
+  function overlayUrl(px) {
+    // images.category_overlay: each category's colour over a dimmed grey of the reference (else the actual image)
+    var cats = px.categories, w = cats.width, h = cats.height, base = px.expected || px.actual, o = index.overlay;
+    if (base && (base.width !== w || base.height !== h)) base = null;
+    var palette = [[0, 0, 0]].concat(index.categories.map(function (name) {
+      var hex = index.category_colours[name];
+      return [1, 3, 5].map(function (k) { return parseInt(hex.slice(k, k + 2), 16); });
+    }), [[255, 255, 255]]);  // an index past the categories (a corrupt map): white, as UNKNOWN_COLOUR
+    return planeUrl(w, h, function (i, out, k) {
+      var cat = Math.min(cats.data[i], palette.length - 1), rgb;
+      if (cat > 0) {
+        rgb = palette[cat];
+      } else {
+        var g = o.grey;
+        if (base) {
+          var b = base.data;
+          g = rint(o.grey + (b[4 * i] * o.luma[0] + b[4 * i + 1] * o.luma[1] + b[4 * i + 2] * o.luma[2]) * o.gain);
+        }
+        rgb = [g, g, g];
+      }
+      out[k] = rgb[0]; out[k + 1] = rgb[1]; out[k + 2] = rgb[2];
+    });
+  }
+
+  function drawDerived(d, px) {
+    var heat = document.querySelector('#view-heat img[data-kind="heat"]');
+    if (heat && heat.getAttribute('src') === BLANK && px.diff) heat.src = heatUrl(px, d.heat_max);
+    var cats = document.querySelector('#view-categories img');
+    if (cats && cats.getAttribute('src') === BLANK && px.categories) cats.src = overlayUrl(px);
   }
 
   function imageUrl(kind) {
