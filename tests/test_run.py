@@ -97,6 +97,19 @@ def test_results_file_and_images(tmp_path):
     assert ref["verdict"] == "pass" and ref["tolerance"]["shading_lsb"] >= 0
 
 
+def test_the_report_of_the_record_a_run_holds_equals_the_one_read_back(tmp_path):
+    """build_report(recorded=...), as `glconform run` calls it with results.json as the run wrote it, makes the same
+    files with the same bytes as the report read back from results.json."""
+    from glconform.report import build_report
+    summary = run_suite(EXAMPLES, ["reference", "bresenham"], tmp_path / "run")
+    assert json.loads(json.dumps(summary.recorded)) == json.loads((tmp_path / "run" / "results.json").read_text())
+    build_report(tmp_path / "run", tmp_path / "held", recorded=summary.recorded)
+    build_report(tmp_path / "run", tmp_path / "read")
+    held, read = ({p.relative_to(tmp_path / k): p.read_bytes() for p in (tmp_path / k).rglob("*") if p.is_file()}
+                  for k in ("held", "read"))
+    assert len(held) > 10 and held == read
+
+
 def test_expectations_classify_and_round_trip(tmp_path):
     folder = tmp_path / "exp"
     folder.mkdir()

@@ -175,7 +175,8 @@ def _cmd_run(args) -> int:
               f"{run_dir} (report {index}); finish it with: glconform run --resume {run_dir}", file=sys.stderr)
         return 130
     from .report import build_report
-    index = build_report(run_dir, scenes=by_id, jobs=args.jobs)  # the scenes results.json was just written from
+    # the scenes and the record results.json was just written from
+    index = build_report(run_dir, scenes=by_id, jobs=args.jobs, recorded=summary.recorded)
     lines = [f"shard {shard}: {len(scenes)} scene(s); merge the shards with: glconform merge OUT RUN..."] \
         if shard is not None else []
     lines.append("references: " + (f"golden images from {references}" if references else "rendered live"))

@@ -36,7 +36,7 @@ from .images import (CATEGORY_COLOURS, HEAT_FLOOR, HEAT_STOPS, LUMA_WEIGHTS, OVE
 from .geometry import scene_geometry
 from .model import (EXPECTATIONS, VERDICT_KEYS, ReportError, Run, add_to_cell, backend_names, backends_table,
                     category_totals, detail_files, empty_cell, conformance_matrix, load_run, report_index,
-                    results_path)
+                    results_path, run_from_record)
 from .repro import ReproError, repro_program, repro_target
 
 FILES_DIR = "_report"  # everything the report adds, kept apart from the run's own files
@@ -315,14 +315,16 @@ class ReportPlace:
 
 
 def build_report(run_dir: Path, out_dir: Path | None = None, scenes: dict | None = None,
-                 jobs: int = 1) -> Path:
+                 jobs: int = 1, recorded: dict | None = None) -> Path:
     """Build the HTML report of a run (a directory holding results.json, or that file); returns index.html.
     The report goes into the run directory unless out_dir is given. scenes: the Scene objects the run's
     results.json recorded, by id, when the caller has them (the run that just wrote it): they spare parsing the
     recorded scenes again. jobs: processes that make the per-result files side by side, each given at least
     REPORT_PART_RESULTS results (the commands pass one per CPU; a script that passes more than 1 needs the
-    `if __name__ == "__main__":` guard of Python's spawned processes); the files are the same either way."""
-    run = load_run(run_dir)
+    `if __name__ == "__main__":` guard of Python's spawned processes); the files are the same either way.
+    recorded: the content of the run's results.json, when the caller has just written it (run.RunSummary.recorded),
+    which spares reading it back (tens of MB for a default run)."""
+    run = load_run(run_dir) if recorded is None else run_from_record(results_path(run_dir), recorded)
     out_dir = Path(out_dir) if out_dir is not None else run.run_dir
     out_dir.mkdir(parents=True, exist_ok=True)
     files = out_dir / FILES_DIR

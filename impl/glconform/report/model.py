@@ -93,6 +93,12 @@ def load_run(path: str | Path) -> Run:
         raise ReportError(f"{file}: cannot read: {e.strerror}") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as e:
         raise ReportError(f"{file}: not valid JSON: {e}") from None
+    return run_from_record(file, data)
+
+
+def run_from_record(file: Path, data) -> Run:
+    """A run from the content of its results file `file` (as read, or as the run that wrote it still holds it);
+    every problem is a ReportError naming the file and the field."""
     if not isinstance(data, dict):
         raise ReportError(f"{file}: expected a JSON object with run_id, backends, results, scenes")
     known = {"run_id", "created", "backends", "results", "scenes"}

@@ -141,6 +141,7 @@ class RunWriter:
         self._expected_written: set[Path] = set()
         self._directories: set[Path] = set()
         self._batch = AtomicBatch(deferred_dirs=self._directories) if batched else None
+        self.recorded: dict | None = None  # the content of results.json once finish() wrote it
 
     def write_images(self, result: SceneResult, scene: Scene, bits: int, tie_rule: str, expected: np.ndarray | None,
                      actual: np.ndarray | None, categories: np.ndarray | None) -> None:
@@ -197,11 +198,13 @@ class RunWriter:
 
     def finish(self, run_id: str, backends: list[OpenedBackend], results: list[SceneResult],
                scenes: dict[str, Scene]) -> Path:
+        """Write results.json; what it holds stays in self.recorded (for the report of the run that wrote it)."""
         data = {"run_id": run_id, "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
                 "backends": [b.info.to_dict() if b.info else {"name": b.name, "kind": "unavailable",
                                                                "notes": b.error} for b in backends],
                 "results": [r.to_dict() for r in results],
                 "scenes": {sid: scene_to_dict(s) for sid, s in scenes.items()}}
+        self.recorded = data
         return atomic_write_text(self.run_dir / "results.json",
                                  json.dumps(data, indent=None, separators=(",", ":"), allow_nan=False))
 
@@ -289,6 +292,7 @@ class RunSummary:
     results: list[SceneResult]
     backends: list[OpenedBackend]
     counts: dict[tuple[str, str], dict[str, int]] = field(default_factory=dict)  # (family, backend) -> verdicts
+    recorded: dict | None = None  # what results.json holds, as written (build_report takes it instead of reading)
 
     @property
     def new_failures(self) -> list[SceneResult]:
@@ -469,8 +473,9 @@ def _summarize_log(scenes: list[Scene], backend_names: list[str], run_dir: Path,
             for r in per_spec[spec]:
                 r.backend = spec
     results = [r for n in backend_names for r in per_spec[n]]
-    RunWriter(run_dir).finish(run_dir.name, backends, results, {s.id: s for s in scenes})
-    return RunSummary(run_dir, results, backends, summarize(results))
+    writer = RunWriter(run_dir)
+    writer.finish(run_dir.name, backends, results, {s.id: s for s in scenes})
+    return RunSummary(run_dir, results, backends, summarize(results), writer.recorded)
 
 
 def example_scenes() -> list[Scene]:
