@@ -310,12 +310,13 @@ def _triangle_primitives(scene: Scene, parts: list, subpixel_bits: int) -> Primi
 
 
 # window_primitives' results kept per process, up to this many bytes of arrays: a run checks each scene on several
-# backends in one process, and the textbook backends, the comparator and the error model each ask for its
-# primitives. Keyed by the scene's value (a frozen dataclass: equal scenes sent with different tasks share one
-# entry); entries are never evicted (a run meets its scenes in the same order per backend, where evicting the
-# oldest would keep none), so past the budget new scenes are computed each time.
+# backends in one process (run.runner gives them one Scene object per scene), and the textbook backends, the
+# comparator and the error model each ask for its primitives. Keyed by the Scene object (held, so its id() stays
+# its own): hashing a scene's value would cost as much as a small scene's primitives. Entries are never evicted
+# (a run meets its scenes in the same order per backend, where evicting the oldest would keep none), so past the
+# budget new scenes are computed each time.
 PRIMITIVES_MEMO_BYTES = 256 << 20
-_memo: dict[tuple, tuple[Primitives, Primitives, AttributeLayout]] = {}
+_memo: dict[tuple, tuple[Scene, tuple[Primitives, Primitives, AttributeLayout]]] = {}
 _memo_bytes = 0
 
 
@@ -324,13 +325,10 @@ def window_primitives(scene: Scene, subpixel_bits: int = 8, reading: Reading = D
     """All lines and all triangles of the scene in window space, in submission order (reading: how lighting takes
     the readings GL 2.1 leaves open). The arrays are shared between callers and read-only."""
     global _memo_bytes
-    key = (scene, subpixel_bits, reading)
-    try:
-        found = _memo.get(key)
-    except TypeError:  # a parameter value that cannot be hashed: nothing to share it by
-        key = found = None
-    if found is not None:
-        return found
+    key = (id(scene), subpixel_bits, reading)
+    held = _memo.get(key)
+    if held is not None and held[0] is scene:
+        return held[1]
     found = _window_primitives(scene, subpixel_bits, reading)
     size = 0
     for prims in found[:2]:
@@ -338,8 +336,8 @@ def window_primitives(scene: Scene, subpixel_bits: int = 8, reading: Reading = D
             if isinstance(a, np.ndarray):
                 a.setflags(write=False)
                 size += a.nbytes
-    if key is not None and _memo_bytes + size <= PRIMITIVES_MEMO_BYTES:
-        _memo[key] = found
+    if _memo_bytes + size <= PRIMITIVES_MEMO_BYTES:
+        _memo[key] = scene, found
         _memo_bytes += size
     return found
 

@@ -13,6 +13,7 @@ import re
 import signal
 import sys
 import time
+import weakref
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
@@ -345,6 +346,15 @@ class Progress:
 
 COMMIT_EVERY_S = 0.5  # a backend's results are committed and logged at least this often
 
+# One Scene object per scene in a process: each backend task a worker is sent brings its own unpickled copies of
+# the scenes, and the per-process memos (reference.geometry.window_primitives) know a scene by its object.
+_shared_scenes: weakref.WeakValueDictionary = weakref.WeakValueDictionary()
+
+
+def shared_scene(scene: Scene, content_hash: str) -> Scene:
+    """The Scene object this process already holds for the scene of this id and content hash, else `scene`."""
+    return _shared_scenes.setdefault((scene.id, content_hash), scene)
+
 
 def _run_backend(name: str, scenes: list[Scene], hashes: list[str], run_dir: Path, references: Path | None,
                  expectations_dir: Path | None, tolerance_overrides: dict | None, timeout: float | None,
@@ -373,6 +383,7 @@ def _run_backend(name: str, scenes: list[Scene], hashes: list[str], run_dir: Pat
     try:
         since = time.perf_counter()
         for scene, content_hash in zip(scenes, hashes):
+            scene = shared_scene(scene, content_hash)
             log.started(name, scene.id)
             results.append(evaluate(scene, opened, store, writer, tolerance_overrides, content_hash))
             pending.append(results[-1])
