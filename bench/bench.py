@@ -263,7 +263,8 @@ def comparator(llvm, bits: int, fixed: list, repeat: int) -> None:
         scene = random_scene(kind, 1024, 2000)
         expected = render(scene, bits)
         tol = default_tolerance(scene)
-        t, _ = timed(lambda: compare(scene, expected, expected.copy(), tol, bits), repeat)
+        same = expected.copy()  # made before the clock starts: copying 4 MB is not the comparator's time
+        t, _ = timed(lambda: compare(scene, expected, same, tol, bits), max(repeat, 3))
         row(f"{kind}, identical", f"{1024 * 1024 / t / 1e6:.1f}", ">= 500", f"{t * 1e3:.1f}")
         # scattered small differences (every pixel path of the comparator runs), fewer, and one local defect
         for label, where in (("3%", np.s_[::7, ::5, 0]), ("0.3%", np.s_[::70, ::5, 0]),
