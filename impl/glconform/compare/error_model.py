@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..objectmemo import ObjectMemo
 from ..reference.framebuffer import compose
 from ..reference.geometry import Primitives, window_primitives
 from ..reference.lighting import _dot, _normalize, _toward, light_positions, shade, shared_terms
@@ -233,12 +234,19 @@ class PixelBounds:
         return out
 
 
+_models = ObjectMemo()  # scene -> its _model_scene, one object while the scene lives (its primitives are memoized)
+
+
 def _model_scene(scene: Scene) -> Scene:
     """The scene whose window primitives carry each vertex's lighting inputs (eye position, normal, colour):
     per-fragment staging of the same geometry. Geometry and facing do not depend on lighting."""
     if scene.lighting is None:
         return scene
-    return scene.replace(shade_model="smooth", lighting=dataclasses.replace(scene.lighting, stage="fragment"))
+    model = _models.get(scene)
+    if model is None:
+        model = scene.replace(shade_model="smooth", lighting=dataclasses.replace(scene.lighting, stage="fragment"))
+        _models.put(scene, (), model)
+    return model
 
 
 def _lit_table(lighting: Lighting, inputs: np.ndarray, two_side: bool, stage_normalize: bool = False) -> np.ndarray:

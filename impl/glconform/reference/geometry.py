@@ -12,6 +12,7 @@ from fractions import Fraction
 
 import numpy as np
 
+from ..objectmemo import ObjectMemo
 from ..scene import Draw, Scene
 from ..scene.arrays import vertex_arrays
 from .lighting import DEFAULT_READING, Reading, eye_normals, shade
@@ -309,26 +310,20 @@ def _triangle_primitives(scene: Scene, parts: list, subpixel_bits: int) -> Primi
         primitive_index=np.concatenate([p[5] for p in parts]).astype(np.int64))
 
 
-# window_primitives' results kept per process, up to this many bytes of arrays: a run checks each scene on several
-# backends in one process (run.runner gives them one Scene object per scene), and the textbook backends, the
-# comparator and the error model each ask for its primitives. Keyed by the Scene object (held, so its id() stays
-# its own): hashing a scene's value would cost as much as a small scene's primitives. Entries are never evicted
-# (a run meets its scenes in the same order per backend, where evicting the oldest would keep none), so past the
-# budget new scenes are computed each time.
+# window_primitives' results kept per process while their scene lives, up to this many bytes of arrays: a run
+# checks each scene on several backends in one process (run.runner gives them one Scene object per scene), and the
+# textbook backends, the comparator and the error model each ask for its primitives.
 PRIMITIVES_MEMO_BYTES = 256 << 20
-_memo: dict[tuple, tuple[Scene, tuple[Primitives, Primitives, AttributeLayout]]] = {}
-_memo_bytes = 0
+_primitives = ObjectMemo(PRIMITIVES_MEMO_BYTES)
 
 
 def window_primitives(scene: Scene, subpixel_bits: int = 8, reading: Reading = DEFAULT_READING
                       ) -> tuple[Primitives, Primitives, AttributeLayout]:
     """All lines and all triangles of the scene in window space, in submission order (reading: how lighting takes
     the readings GL 2.1 leaves open). The arrays are shared between callers and read-only."""
-    global _memo_bytes
-    key = (id(scene), subpixel_bits, reading)
-    held = _memo.get(key)
-    if held is not None and held[0] is scene:
-        return held[1]
+    found = _primitives.get(scene, (subpixel_bits, reading))
+    if found is not None:
+        return found
     found = _window_primitives(scene, subpixel_bits, reading)
     size = 0
     for prims in found[:2]:
@@ -336,9 +331,7 @@ def window_primitives(scene: Scene, subpixel_bits: int = 8, reading: Reading = D
             if isinstance(a, np.ndarray):
                 a.setflags(write=False)
                 size += a.nbytes
-    if _memo_bytes + size <= PRIMITIVES_MEMO_BYTES:
-        _memo[key] = scene, found
-        _memo_bytes += size
+    _primitives.put(scene, (subpixel_bits, reading), found, size)
     return found
 
 

@@ -347,13 +347,17 @@ class Progress:
 COMMIT_EVERY_S = 0.5  # a backend's results are committed and logged at least this often
 
 # One Scene object per scene in a process: each backend task a worker is sent brings its own unpickled copies of
-# the scenes, and the per-process memos (reference.geometry.window_primitives) know a scene by its object.
+# the scenes, and the per-process memos (glconform.objectmemo: window primitives) keep a value while its Scene
+# object lives. The last task's scenes are held until the next task has taken them over.
 _shared_scenes: weakref.WeakValueDictionary = weakref.WeakValueDictionary()
+_last_task_scenes: list[Scene] = []
 
 
-def shared_scene(scene: Scene, content_hash: str) -> Scene:
-    """The Scene object this process already holds for the scene of this id and content hash, else `scene`."""
-    return _shared_scenes.setdefault((scene.id, content_hash), scene)
+def shared_scenes(scenes: list[Scene], hashes: list[str]) -> list[Scene]:
+    """For each scene, the Scene object this process already holds for that id and content hash, else itself."""
+    global _last_task_scenes
+    _last_task_scenes = [_shared_scenes.setdefault((s.id, h), s) for s, h in zip(scenes, hashes)]
+    return _last_task_scenes
 
 
 def _run_backend(name: str, scenes: list[Scene], hashes: list[str], run_dir: Path, references: Path | None,
@@ -382,8 +386,7 @@ def _run_backend(name: str, scenes: list[Scene], hashes: list[str], run_dir: Pat
 
     try:
         since = time.perf_counter()
-        for scene, content_hash in zip(scenes, hashes):
-            scene = shared_scene(scene, content_hash)
+        for scene, content_hash in zip(shared_scenes(scenes, hashes), hashes):
             log.started(name, scene.id)
             results.append(evaluate(scene, opened, store, writer, tolerance_overrides, content_hash))
             pending.append(results[-1])
