@@ -15,6 +15,7 @@ starts: the machine may be shared. Nothing here is asserted anywhere.
 from __future__ import annotations
 
 import argparse
+import copy
 import os
 import resource
 import subprocess
@@ -81,7 +82,9 @@ def targets(gl, bits: int, repeat: int) -> None:
     row("scene", "reference s", "llvmpipe s", "ratio", "target")
     for kind, size, count in TARGET_CASES:
         scene = random_scene(kind, size, count)
-        t_ref, _ = timed(lambda: render(scene, bits), repeat)
+        # a new Scene object each time: the vertex pipeline is timed, not window_primitives' memo (per object)
+        fresh = iter([copy.copy(scene) for _ in range(repeat)])
+        t_ref, _ = timed(lambda: render(next(fresh), bits), repeat)
         t_gl = timed(lambda: gl.render(scene), repeat)[0] if gl else float("nan")
         row(f"{kind} {size}^2 x{count}", f"{t_ref:.3f}", f"{t_gl:.3f}", f"{t_ref / t_gl:.1f}x",
             f"<= {REFERENCE_TARGET:g}x")
@@ -225,7 +228,9 @@ def examples(llvm, bits: int, repeat: int) -> None:
     section(f"examples: one scene at a time (best of {repeat}; llvmpipe through its worker)")
     row("scene", "reference ms", "llvmpipe ms")
     for scene in example_scenes():
-        t_ref, _ = timed(lambda: render(scene, bits), repeat)
+        # a new Scene object each time: the vertex pipeline is timed, not window_primitives' memo (per object)
+        fresh = iter([copy.copy(scene) for _ in range(repeat)])
+        t_ref, _ = timed(lambda: render(next(fresh), bits), repeat)
         t_gl = timed(lambda: llvm.render(scene), repeat)[0] if llvm else float("nan")
         row(scene.id, f"{t_ref * 1e3:.2f}", f"{t_gl * 1e3:.2f}")
 
