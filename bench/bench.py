@@ -269,7 +269,7 @@ def comparator(llvm, bits: int, fixed: list, repeat: int) -> None:
         expected = render(scene, bits)
         tol = default_tolerance(scene)
         same = expected.copy()  # made before the clock starts: copying 4 MB is not the comparator's time
-        t, _ = timed(lambda: compare(scene, expected, same, tol, bits), max(repeat, 3))
+        t, _ = timed(lambda: compare(scene, expected, same, tol, bits), max(repeat, 5))  # the first calls fault pages in
         row(f"{kind}, identical", f"{1024 * 1024 / t / 1e6:.1f}", ">= 500", f"{t * 1e3:.1f}")
         # scattered small differences (every pixel path of the comparator runs), fewer, and one local defect
         for label, where in (("3%", np.s_[::7, ::5, 0]), ("0.3%", np.s_[::70, ::5, 0]),
@@ -281,7 +281,8 @@ def comparator(llvm, bits: int, fixed: list, repeat: int) -> None:
             # each plausible GL mistake)
             for what, kwargs in (("as runs", {}), ("no FLIP", {"flip": "never"}),
                                  ("classifiers", {"flip": "never", "causes": False})):
-                t, _ = timed(lambda: compare(scene, expected, actual, tol, bits, **kwargs), repeat)
+                fresh = iter([copy.copy(scene) for _ in range(repeat)])  # not window_primitives' memo
+                t, _ = timed(lambda: compare(next(fresh), expected, actual, tol, bits, **kwargs), repeat)
                 row(f"{kind}, {label}, {what}", f"{1024 * 1024 / t / 1e6:.1f}",
                     ">= 50" if label == "3%" else "", f"{t * 1e3:.1f}")
         if kind == "lines":
