@@ -295,19 +295,31 @@ def _line_primitives(scene: Scene, parts: list, subpixel_bits: int) -> Primitive
 
 def _triangle_primitives(scene: Scene, parts: list, subpixel_bits: int) -> Primitives:
     """The (clipped) triangles of all draws in window space, with their facing."""
-    clip = np.concatenate([p[0] for p in parts])
+    clip = _joined([p[0] for p in parts])
     snapped, window, inv_w = _to_window(scene, clip, subpixel_bits)
     e = snapped.astype(np.float64)
     area = ((e[:, 1, 0] - e[:, 0, 0]) * (e[:, 2, 1] - e[:, 0, 1])
             - (e[:, 2, 0] - e[:, 0, 0]) * (e[:, 1, 1] - e[:, 0, 1]))
     return Primitives(
         vertices=snapped, window=window, inv_w=inv_w,
-        attributes=np.concatenate([p[1] for p in parts]),
-        flat=np.concatenate([p[2] for p in parts]),
-        order=np.concatenate([p[3] for p in parts]).astype(np.int64),
+        attributes=_joined([p[1] for p in parts]),
+        flat=_joined([p[2] for p in parts]),
+        order=_joined([p[3] for p in parts]).astype(np.int64, copy=False),
         front=area > 0,  # counter-clockwise is front (glFrontFace default), 14.6.1
         draw_index=np.concatenate([np.full(len(p[0]), p[4], np.int64) for p in parts]),
-        primitive_index=np.concatenate([p[5] for p in parts]).astype(np.int64))
+        primitive_index=_joined([p[5] for p in parts]).astype(np.int64, copy=False))
+
+
+def _gathered(values: np.ndarray, idx: np.ndarray, mode: str) -> np.ndarray:
+    """values[idx]; for GL_TRIANGLES, whose indices are 0, 1, 2, 3, ..., a view of values instead of a copy."""
+    if mode == "triangles":
+        return values[:idx.size].reshape(idx.shape + values.shape[1:])
+    return values[idx]
+
+
+def _joined(arrays: list[np.ndarray]) -> np.ndarray:
+    """np.concatenate(arrays), without copying a lone array (a draw's triangles, a scene's one draw)."""
+    return arrays[0] if len(arrays) == 1 else np.concatenate(arrays)
 
 
 # window_primitives' results kept per process while their scene lives, up to this many bytes of arrays: a run
@@ -358,13 +370,11 @@ def _window_primitives(scene: Scene, subpixel_bits: int, reading: Reading
             p, a, keep = _clip_segments(clip[idx], attrs[idx])
             parts[2].append((p[keep], a[keep], flat[keep], orders[keep], di, prim_index[keep]))
         else:
-            tri_c, tri_a, tri_f, tri_o, tri_i = [], [], [], [], []
-            inside = np.all(_plane_distances(clip[idx]) >= 0, axis=(1, 2))
-            tri_c.append(clip[idx[inside]])
-            tri_a.append(attrs[idx[inside]])
-            tri_f.append(flat[inside])
-            tri_o.append(orders[inside])
-            tri_i.append(prim_index[inside])
+            corners, corner_attrs = _gathered(clip, idx, draw.mode), _gathered(attrs, idx, draw.mode)
+            inside = np.all(_plane_distances(corners) >= 0, axis=(1, 2))
+            kept = slice(None) if inside.all() else inside  # all inside: views, not copies
+            tri_c, tri_a, tri_f = [corners[kept]], [corner_attrs[kept]], [flat[kept]]
+            tri_o, tri_i = [orders[kept]], [prim_index[kept]]
             for t in np.flatnonzero(~inside):  # only primitives crossing a plane take this path
                 poly, pa = _clip_polygon(clip[idx[t]], attrs[idx[t]])
                 for j in range(1, len(poly) - 1):  # a fan keeps the polygon's orientation
@@ -373,8 +383,7 @@ def _window_primitives(scene: Scene, subpixel_bits: int, reading: Reading
                     tri_f.append(flat[t][None])
                     tri_o.append(orders[t:t + 1])
                     tri_i.append(prim_index[t:t + 1])
-            parts[3].append((np.concatenate(tri_c), np.concatenate(tri_a), np.concatenate(tri_f),
-                             np.concatenate(tri_o), di, np.concatenate(tri_i)))
+            parts[3].append((_joined(tri_c), _joined(tri_a), _joined(tri_f), _joined(tri_o), di, _joined(tri_i)))
     lines = _line_primitives(scene, parts[2], subpixel_bits) if parts[2] else Primitives.empty(2, layout.size)
     tris = _triangle_primitives(scene, parts[3], subpixel_bits) if parts[3] else Primitives.empty(3, layout.size)
     return lines, tris, layout
