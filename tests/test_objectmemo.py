@@ -32,6 +32,12 @@ def test_past_the_budget_new_values_are_not_kept():
     assert memo.get(a) == 1 and memo.get(b) is None and memo.bytes == 10
 
 
+def test_an_object_without_weak_references_is_not_kept():
+    memo = ObjectMemo()
+    memo.put(7, (), "seven")  # an int: no weak references, so nothing would ever drop the entry
+    assert memo.get(7) is None and memo.bytes == 0
+
+
 def test_primitives_are_shared_by_object_and_read_only():
     scene = Scene(id="memo/one", width=8, height=8, draws=(Draw("triangles", ((-1, -1, 0), (1, -1, 0), (0, 1, 0))),))
     first = window_primitives(scene, 8)

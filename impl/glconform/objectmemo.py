@@ -31,9 +31,12 @@ class ObjectMemo:
         entry = (id(obj), key)
         if entry in self._held:
             return
+        try:
+            weakref.finalize(obj, self._forget, entry).atexit = False
+        except TypeError:  # an object without weak references: nothing would tell when it goes, so keep nothing
+            return
         self._held[entry] = (size, value)
         self.bytes += size
-        weakref.finalize(obj, self._forget, entry).atexit = False
 
     def _forget(self, entry) -> None:
         size, _ = self._held.pop(entry, (0, None))
