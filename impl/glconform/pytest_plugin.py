@@ -175,9 +175,10 @@ class ConformanceSession:
 
     def __post_init__(self):
         if self.references is not None:
-            from .run.golden import ReadOnceGoldenStore
-            # --glconform-update-references writes a scene's goldens before its first test reads them
-            self.store = ReadOnceGoldenStore(self.references)
+            from .run.golden import GoldenStore
+            # --glconform-update-references writes a scene's goldens before its first test reads them; a golden
+            # is decoded once per process while its file is unchanged (run.golden._read_golden)
+            self.store = GoldenStore(self.references)
 
     def scene_hash(self, scene) -> str:
         if scene.id not in self.hashes:

@@ -178,24 +178,6 @@ class GoldenStore:
         atomic_write_text(self.root / MANIFEST, manifest_text(entries, f"glconform {__version__}"))
 
 
-class ReadOnceGoldenStore(GoldenStore):
-    """A GoldenStore that reads each golden once (a pytest session: the backends of a scene share its few (bits,
-    tie rule) images, and the files do not change while the tests run). A cached image is read-only, so nothing
-    can change it for the next backend."""
-
-    def __init__(self, root: Path):
-        super().__init__(root)
-        self._loaded: dict[tuple[str, int, str], np.ndarray] = {}
-
-    def load(self, scene: Scene, bits: int, tie_rule: str = TIE_RULE, content_hash: str | None = None) -> np.ndarray:
-        key = (scene.id, bits, tie_rule)
-        if key not in self._loaded:
-            image = super().load(scene, bits, tie_rule, content_hash)  # checks the hash and the size once
-            image.flags.writeable = False
-            self._loaded[key] = image
-        return self._loaded[key]
-
-
 def expected_image(scene: Scene, bits: int, store: GoldenStore | None, tie_rule: str = TIE_RULE,
                    reading: Reading = DEFAULT_READING, content_hash: str | None = None) -> np.ndarray:
     """The reference image for a backend snapping to `bits` with `tie_rule` and lighting `reading`: the golden when
