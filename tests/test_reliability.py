@@ -278,10 +278,12 @@ def test_kill_9_of_a_worker_then_sigint_then_resume(tmp_path):
     n_lines = len(Shard.parse("1/3").select(suite_scenes(["lines"])))
     assert n_lines >= 150
     # paced backends (the reference, 40 ms a scene) so that the faults land while the run still has seconds to
-    # go however fast the machine or however loaded by other tests: the unpaced run ends within 2 s of the kill
+    # go however fast the machine or however loaded by other tests: the unpaced run ends within 2 s of the kill;
+    # the resume, with no fault to land, goes unpaced (PACE_S=0)
     plugin = tmp_path / "paced.py"
-    plugin.write_text("import time\nfrom glconform.backends.reference_backend import ReferenceBackend\n"
-                      "class Paced(ReferenceBackend):\n    def render(self, scene):\n        time.sleep(0.04)\n"
+    plugin.write_text("import os, time\nfrom glconform.backends.reference_backend import ReferenceBackend\n"
+                      "class Paced(ReferenceBackend):\n    def render(self, scene):\n"
+                      "        time.sleep(float(os.environ.get('PACE_S', '0.04')))\n"
                       "        return super().render(scene)\n"
                       "def PacedA():\n    backend = Paced()\n    backend.name = 'paced-a'\n    return backend\n"
                       "def PacedB():\n    backend = Paced()\n    backend.name = 'paced-b'\n    return backend\n")
@@ -306,7 +308,7 @@ def test_kill_9_of_a_worker_then_sigint_then_resume(tmp_path):
     assert len(died) == 1 and "died on this scene (killed by signal SIGKILL)" in died[0]["message"]
     # resume: only what is missing is run, and the run ends complete with every pair once
     done = subprocess.run([sys.executable, "-m", "glconform.cli", "run", "--resume", str(run_dir), "--jobs", "2"],
-                          cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=180)
+                          cwd=ROOT, env={**ENV, "PACE_S": "0"}, capture_output=True, text=True, timeout=180)
     assert done.returncode in (0, 1) and "Traceback" not in done.stderr, done.stderr
     results = json.loads((run_dir / "results.json").read_text())["results"]
     pairs = [(r["scene_id"], r["backend"]) for r in results]
