@@ -21,7 +21,7 @@ def test_a_value_lives_as_long_as_its_object_and_no_longer():
     assert memo.bytes == 10
     del a
     gc.collect()
-    assert memo.bytes == 0 and not memo._held  # freed with its object: a new object at that id finds nothing
+    assert memo.bytes == 0 and len(memo) == 0  # freed with its object: a new object at that id finds nothing
 
 
 def test_past_the_budget_new_values_are_not_kept():

@@ -16,6 +16,7 @@ import numpy as np
 from .. import __version__
 from ..atomic import atomic_write_text
 from ..imagefile import ImageFileError, read_image, write_image
+from ..objectmemo import BoundedMemo
 from ..reference import DEFAULT_READING, Reading, render
 from ..reference.lighting import reading_matters
 from ..reference.triangles import TIE_RULES
@@ -55,13 +56,11 @@ def golden_path(root: Path, scene_id: str, bits: int, tie_rule: str = TIE_RULE) 
 # compares with the same goldens. Keyed by the file's identity (inode, size, modification time), so a golden
 # rewritten on disk is read again; images are read-only.
 GOLDEN_MEMO_BYTES = 64 << 20
-_decoded: dict[tuple, tuple[np.ndarray, dict[str, str]]] = {}
-_decoded_bytes = 0
+_decoded = BoundedMemo(GOLDEN_MEMO_BYTES)
 
 
 def _read_golden(path: Path) -> tuple[np.ndarray, dict[str, str]]:
     """read_image(path), from the memo while the file is unchanged; FileNotFoundError when it is not a file."""
-    global _decoded_bytes
     try:
         st = os.stat(path)
     except OSError as e:
@@ -71,14 +70,12 @@ def _read_golden(path: Path) -> tuple[np.ndarray, dict[str, str]]:
     if not stat.S_ISREG(st.st_mode):
         raise FileNotFoundError(path)
     key = (str(path), st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns)
-    if key not in _decoded:
-        image, meta = read_image(path)
-        image.flags.writeable = False
-        if _decoded_bytes + image.nbytes > GOLDEN_MEMO_BYTES:
-            return image, meta
-        _decoded[key] = image, meta
-        _decoded_bytes += image.nbytes
-    return _decoded[key]
+    found = _decoded.get(key)
+    if found is None:
+        found = read_image(path)
+        found[0].flags.writeable = False
+        _decoded.put(key, found, found[0].nbytes)
+    return found
 
 
 @dataclass
