@@ -121,16 +121,39 @@ class EchoIntoRenderer(EchoRenderer):
 
 
 @pytest.mark.parametrize("renderer", [EchoRenderer, EchoIntoRenderer])
-def test_images_of_growing_and_shrinking_size_come_back_whole(renderer):
+def test_images_of_growing_and_shrinking_size_come_back_whole_and_stay_so_while_held(renderer):
     backend = WorkerBackend(WorkerSpec(name="echo", renderer=f"{__name__}:{renderer.__name__}", scene_timeout=30))
+    sizes = ((8, 6), (300, 200), (5, 3), (640, 480), (7, 7), (300, 201), (2, 2))  # more than LENT_BLOCKS_MAX
     try:
-        for width, height in ((8, 6), (300, 200), (5, 3), (640, 480), (7, 7)):
+        held = []
+        for width, height in sizes:
             scene = _scene(width, height)
             image = backend.render(scene)
             want = EchoRenderer().render(_through_bytes(scene))
             assert image.shape == (height, width, 4) and np.array_equal(image, want)
-            assert image.flags.owndata  # a copy: the next render reuses the block
+            held.append((image, want))
+        # every image is still what was drawn: a block lent with an image is never drawn into again while it lives
+        assert all(np.array_equal(image, want) for image, want in held)
         assert backend.restarts == 0
+    finally:
+        backend.close()
+    assert all(np.array_equal(image, want) for image, want in held)  # closing the backend leaves them readable
+
+
+def test_an_image_is_a_view_of_its_block_which_the_next_render_reuses_once_the_image_is_gone():
+    backend = WorkerBackend(WorkerSpec(name="echo", renderer=f"{__name__}:EchoIntoRenderer", scene_timeout=30))
+    scene = _scene(64, 32)
+    want = EchoRenderer().render(_through_bytes(scene))
+    try:
+        for _ in range(6):
+            image = backend.render(scene)
+            assert not image.flags.owndata and np.array_equal(image, want)  # the pixels were not copied
+            del image
+        assert backend._blocks.made == 1  # the block came back with each image and was drawn into again
+        kept = backend.render(scene)[::2, 1:]  # a view of the image keeps the image's block lent
+        other = backend.render(scene.replace(draws=(Draw("lines", ((0.5, 0.5), (60.0, 30.0))),)))
+        assert np.array_equal(kept, want[::2, 1:]) and not np.array_equal(other, want)
+        assert backend._blocks.made == 2
     finally:
         backend.close()
 

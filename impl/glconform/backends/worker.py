@@ -12,12 +12,12 @@ The child side knows nothing of this module's parent half: a renderer is any obj
     render(scene[, out]) -> array  (H, W, 4) uint8, row 0 = bottom; a render that takes `out` draws into that
                                    (H, W, 4) uint8 view of the shared block and returns it
     close() -> None
-Transport (bench/bench_transport.py measures it against the render time): one shared-memory block, owned by the
-parent, reused and grown as needed, holds the image first and the scene's vertex data after it. The parent copies
-each draw's float64 arrays (made once per Draw: backends.packed, no per-vertex Python) into the block and pipes the
-rest of the scene with the arrays' places; the renderer reads them as views of the block (no copy) and writes the
-image straight into its region, so only the image's size crosses the pipe back and the parent copies the pixels
-out once (the block is reused by the next scene). A renderer in the worker therefore sees each draw's positions,
+Transport (bench/bench_transport.py measures it against the render time): a shared-memory block, owned by the
+parent (SharedBlocks), holds the image first and the scene's vertex data after it. The parent copies each draw's
+float64 arrays (made once per Draw: backends.packed, no per-vertex Python) into the block and pipes the rest of the
+scene with the arrays' places; the renderer reads them as views of the block (no copy) and writes the image straight
+into its region, so only the image's size crosses the pipe back, and the caller gets the image as a view of the
+block: the pixels are never copied. The block goes back to the parent's pool when the image does. A renderer in the worker therefore sees each draw's positions,
 colors and normals as read-only (N, 4), (N, 4) and (N, 3) float64 arrays (colors and normals may be None;
 backends.packed.draw_arrays reads both kinds of draw), valid while it renders, the rest of the Scene unchanged.
 """
@@ -37,6 +37,7 @@ import sys
 import tempfile
 import time
 import traceback
+import weakref
 from dataclasses import dataclass, field
 from multiprocessing import shared_memory
 
@@ -51,6 +52,8 @@ STDERR_TAIL_BYTES = 4000
 # glibc's mallopt parameters (malloc.h) and the values its own dynamic thresholds reach at most on 64-bit
 M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3
 MMAP_THRESHOLD_BYTES, TRIM_THRESHOLD_BYTES = 32 << 20, 64 << 20
+LENT_BLOCKS_MAX = 4  # images a caller holds as views of their block at once; past this an image is a copy
+FREE_BLOCKS_MAX = 2  # blocks kept mapped, unused, for the next scenes
 
 
 @dataclass(frozen=True)
@@ -81,6 +84,101 @@ def image_bytes(scene: Scene) -> int:
     return -(-scene.width * scene.height * 4 // 64) * 64
 
 
+class SharedBlocks:
+    """The parent's shared-memory blocks, one per render in flight or image held.
+
+    A render takes a free block that is large enough (or a new one); the worker draws the image into it, and the
+    caller gets the image as a view of the block (lend). The block is free again once that image and every view of
+    it are gone (weakref.finalize), so its pages stay mapped and warm for the next scene and no image is ever
+    overwritten while someone holds it. A caller that keeps many images would hold as many blocks (and file
+    descriptors): past LENT_BLOCKS_MAX at once, an image is a copy and its block is free at once."""
+
+    def __init__(self):
+        self._blocks: dict[str, shared_memory.SharedMemory] = {}  # every block made here and not yet retired
+        self._free: list[shared_memory.SharedMemory] = []
+        self._lent = 0
+        self._closed = False
+        self.made = 0  # blocks made so far, for tests
+
+    def names(self) -> tuple[str, ...]:
+        """The blocks that exist: the worker keeps these attached and lets go of the others."""
+        return tuple(self._blocks)
+
+    def take(self, size: int) -> shared_memory.SharedMemory:
+        """A block of at least `size` bytes that nothing else uses."""
+        _close_unmapped()
+        fits = [block for block in self._free if block.size >= size]
+        if fits:
+            block = min(fits, key=lambda b: b.size)
+            self._free.remove(block)
+            return block
+        if len(self._free) >= FREE_BLOCKS_MAX:  # all too small for this scene: make room for one that fits
+            self._forget(min(self._free, key=lambda b: b.size)).close()
+        block = shared_memory.SharedMemory(create=True, size=max(size, 1))
+        self._blocks[block.name] = block
+        self.made += 1
+        return block
+
+    def lend(self, shape: tuple, block: shared_memory.SharedMemory) -> np.ndarray:
+        """The image at the block's start as the caller's: a view of the block, or past LENT_BLOCKS_MAX a copy."""
+        view = np.ndarray(shape, np.uint8, buffer=block.buf)
+        if self._lent >= LENT_BLOCKS_MAX:
+            image = view.copy()
+            del view
+            self.give_back(block)
+            return image
+        self._lent += 1
+        weakref.finalize(view, self._returned, block).atexit = False
+        return view
+
+    def give_back(self, block: shared_memory.SharedMemory) -> None:
+        """A block nothing refers to any more: free for the next render."""
+        if self._closed:
+            self._forget(block).close()
+            return
+        self._free.append(block)
+        if len(self._free) > FREE_BLOCKS_MAX:
+            self._forget(min(self._free, key=lambda b: b.size)).close()
+
+    def _returned(self, block: shared_memory.SharedMemory) -> None:
+        # called while the image is being freed, before it lets go of the block's buffer: the block can be reused
+        # now but unmapped only later (BufferError)
+        self._lent -= 1
+        if self._closed:
+            _UNMAPPED.append(block)
+            return
+        self._free.append(block)
+        if len(self._free) > FREE_BLOCKS_MAX:
+            _UNMAPPED.append(self._forget(min(self._free, key=lambda b: b.size)))
+
+    def _forget(self, block: shared_memory.SharedMemory) -> shared_memory.SharedMemory:
+        """Take the block out of the pool and remove its name (its memory stays until it is closed)."""
+        if block in self._free:
+            self._free.remove(block)
+        if self._blocks.pop(block.name, None) is not None:
+            block.unlink()
+        return block
+
+    def close(self) -> None:
+        """Unmap the free blocks; a lent one is unmapped once its image is gone."""
+        self._closed = True
+        for block in list(self._free):
+            self._forget(block).close()
+        for block in list(self._blocks.values()):
+            self._forget(block)
+        _close_unmapped()
+
+
+_UNMAPPED: list[shared_memory.SharedMemory] = []  # blocks whose image has just gone, unmapped at the next chance
+
+
+def _close_unmapped() -> None:
+    # never while an array views the block: numpy keeps a reference to the buffer's owner, not an export, so an
+    # unmapped block would fault under its image
+    while _UNMAPPED:
+        _UNMAPPED.pop().close()
+
+
 class WorkerBackend:
     """The parent-side half: implements the Backend protocol by talking to the worker process."""
 
@@ -92,7 +190,7 @@ class WorkerBackend:
         self._conn = None
         self._stderr_path: str | None = None
         self._info: BackendInfo | None = None
-        self._block: shared_memory.SharedMemory | None = None  # vertices there, the image back
+        self._blocks = SharedBlocks()  # vertices there, the image back
         self.starts = 0  # worker processes started so far
         self.last_render_seconds = float("nan")  # the renderer's own time on the last scene, inside the worker
 
@@ -119,10 +217,20 @@ class WorkerBackend:
         mark = self._stderr_size()
         bare, layout, arrays, size = pack_scene(scene)
         vertices_at = image_bytes(scene)
-        block = self._shared_block(vertices_at + size)
-        write_payload(arrays, block.buf, vertices_at)
+        block = self._blocks.take(vertices_at + size)
         try:
-            self._conn.send(("render", bare, layout, block.name, vertices_at))
+            write_payload(arrays, block.buf, vertices_at)
+            width, height = self._render_in(scene, (bare, layout, block.name, vertices_at, self._blocks.names()),
+                                            mark)
+        except BaseException:
+            self._blocks.give_back(block)  # the worker is done with it: it answered, or it was killed
+            raise
+        return check_image(self._blocks.lend((height, width, 4), block), scene, self.name)
+
+    def _render_in(self, scene: Scene, request: tuple, mark: int) -> tuple[int, int]:
+        """Send the render request and wait for the worker's answer: the image's (width, height)."""
+        try:
+            self._conn.send(("render", *request))
         except (BrokenPipeError, OSError) as e:
             self._fail(f"could not send scene {scene.id} to the worker: {e}", mark)
         if not self._conn.poll(self.spec.scene_timeout):
@@ -133,21 +241,7 @@ class WorkerBackend:
         if reply[0] == "error":
             raise BackendError(f"{self.name}: scene {scene.id}: {reply[1]}{self._tail(mark)}")
         _, width, height, self.last_render_seconds = reply
-        image = np.ndarray((height, width, 4), np.uint8, buffer=block.buf).copy()  # the block is reused
-        return check_image(image, scene, self.name)
-
-    def _shared_block(self, size: int) -> shared_memory.SharedMemory:
-        """The block shared with the worker, grown (never shrunk) to hold `size` bytes."""
-        if self._block is None or self._block.size < size:
-            self._release_block()
-            self._block = shared_memory.SharedMemory(create=True, size=max(size, 1))
-        return self._block
-
-    def _release_block(self) -> None:
-        if self._block is not None:
-            self._block.close()
-            self._block.unlink()
-            self._block = None
+        return width, height
 
     def close(self) -> None:
         if self._conn is not None and self._alive():
@@ -157,7 +251,7 @@ class WorkerBackend:
             except (BrokenPipeError, OSError):
                 pass
         self._kill()
-        self._release_block()
+        self._blocks.close()
         if self._stderr_path is not None:
             try:
                 os.unlink(self._stderr_path)
@@ -355,7 +449,7 @@ def child_main(conn, spec_json: str, stderr_path: str) -> None:
         return
     conn.send(("ready", info))
     takes_out = _takes_out(renderer)
-    block = None  # the parent's shared block, attached once per name
+    blocks: dict[str, shared_memory.SharedMemory] = {}  # the parent's blocks, each attached once
     while True:
         try:
             request = conn.recv()
@@ -364,15 +458,18 @@ def child_main(conn, spec_json: str, stderr_path: str) -> None:
         if request[0] == "close":
             break
         try:
-            _, bare, layout, name, vertices_at = request
-            if block is None or block.name != name:
-                _detach(block)
-                block = shared_memory.SharedMemory(name=name)
+            _, bare, layout, name, vertices_at, live = request
+            for gone in [n for n in blocks if n not in live]:
+                _detach(blocks.pop(gone))
+            if name not in blocks:
+                blocks[name] = shared_memory.SharedMemory(name=name)
+            block = blocks[name]
             reply = _render_into(renderer, takes_out, unpack_scene(bare, layout, block.buf, vertices_at), block)
         except BaseException as e:  # noqa: BLE001
             reply = ("error", _exception_text(e))
         conn.send(reply)
-    _detach(block)
+    for block in blocks.values():
+        _detach(block)
     try:
         renderer.close()
     except Exception:
