@@ -91,8 +91,9 @@ def test_results_file_and_images(tmp_path):
     # Bresenham draws both endpoints: 41 fragments where diamond-exit gives 40 -> a named line finding
     assert bres["verdict"] in ("pass (allowed deviation)", "fail")
     assert any(k.startswith("diamond-exit") for k in bres["counts"])
-    for key in ("expected", "actual", "difference", "categories"):
+    for key in ("expected", "actual", "categories"):
         assert (run_dir / bres["images"][key]).is_file()
+    assert "difference" not in bres["images"]  # it follows from expected and actual: the report draws it
     ref = next(r for r in data["results"] if r["backend"] == "reference" and r["scene_id"] == "examples/line")
     assert ref["verdict"] == "pass" and ref["tolerance"]["shading_lsb"] >= 0
 

@@ -117,6 +117,7 @@ class AtomicBatch:
         makes many small batches durable together later (sync_directories)."""
         self._pending: dict[Path, Path] = {}  # destination -> its temporary file, in writing order
         self._deferred = deferred_dirs
+        self._made: set[Path] = set()  # directories this batch made or found (a run writes thousands of files)
 
     def __len__(self) -> int:
         return len(self._pending)
@@ -133,8 +134,7 @@ class AtomicBatch:
     def write_with(self, path: str | Path, write: Callable[[Path], None], allow_empty: bool = False) -> Path:
         """Let `write(tmp)` produce the file's temporary copy (a library that writes by name); renamed at commit."""
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = temporary_beside(path)
+        tmp = self._temporary(path)
         try:
             write(tmp)
             if tmp.stat().st_size == 0 and not allow_empty:
@@ -151,6 +151,17 @@ class AtomicBatch:
                 old.unlink()
         self._pending[path] = tmp
         return path
+
+    def _temporary(self, path: Path) -> Path:
+        """temporary_beside(path), making its directory first unless this batch has already seen it."""
+        if path.parent not in self._made:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            self._made.add(path.parent)
+        try:
+            return temporary_beside(path)
+        except FileNotFoundError:  # removed since: make it again
+            path.parent.mkdir(parents=True, exist_ok=True)
+            return temporary_beside(path)
 
     def write_bytes(self, path: str | Path, data: bytes) -> Path:
         def write(tmp: Path) -> None:

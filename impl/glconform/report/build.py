@@ -184,7 +184,7 @@ def scene_detail(run: Run, n: int, r: SceneResult, out_dir: Path, run_images: Ru
         else:
             warnings.append(f"reference is {expected.shape[1]}x{expected.shape[0]}, actual is "
                             f"{actual.shape[1]}x{actual.shape[0]}: no difference map")
-    elif r.images.get("difference") and (run.run_dir / r.images["difference"]).is_file():
+    elif r.images.get("difference") and (run.run_dir / r.images["difference"]).is_file():  # older runs wrote one
         images["difference"] = url_to(run.run_dir / r.images["difference"], out_dir)
     map_counts = category_counts(categories) if categories is not None else {}
     linked = scene_files is not None and r.scene_id in scene_files

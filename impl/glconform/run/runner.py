@@ -126,7 +126,8 @@ def default_backend_names() -> list[str]:
 
 class RunWriter:
     """Writes one run directory: images/ (the reference images once per scene, subpixel bits and tie rule; each
-    backend's image, and where they differ the difference and category maps) and results.json.
+    backend's image, and where they differ the category map) and results.json. The difference map is not written:
+    it follows from the two images (the report draws it from them).
 
     A reference image is named by its pixels' digest (images/expected/<key>/<scene>-<digest>.png): the first
     process to need it writes it and every other backend drawn against the same image, in any worker, links to
@@ -191,10 +192,7 @@ class RunWriter:
         result.images["actual"] = str(folder / "actual.png")
         if expected is not None and categories is not None and result.verdict != PASS \
                 and expected.shape == actual.shape:
-            diff = np.abs(expected.astype(np.int16) - actual.astype(np.int16)).max(axis=2).astype(np.uint8)
-            write_image(out / "difference.png", diff, batch=batch, compression=FAST_COMPRESSION)
             write_image(out / "categories.png", categories.astype(np.uint8), batch=batch, compression=FAST_COMPRESSION)
-            result.images["difference"] = str(folder / "difference.png")
             result.images["categories"] = str(folder / "categories.png")
 
     def finish(self, run_id: str, backends: list[OpenedBackend], results: list[SceneResult],
