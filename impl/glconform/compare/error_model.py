@@ -249,6 +249,23 @@ def _model_scene(scene: Scene) -> Scene:
     return model
 
 
+LIT_TABLE_MEMO_BYTES = 128 << 20
+_lit_tables = ObjectMemo(LIT_TABLE_MEMO_BYTES)  # a primitives' attribute array -> its lit table, while it lives
+
+
+def _memoized_lit_table(lighting: Lighting, inputs: np.ndarray, two_side: bool) -> np.ndarray:
+    """_lit_table, kept while `inputs` lives when it is read-only (window_primitives' arrays are, memoized per
+    scene object): every backend's comparison of a lit scene reads the same table."""
+    key = (lighting, two_side)
+    table = _lit_tables.get(inputs, key)
+    if table is None:
+        table = _lit_table(lighting, inputs, two_side)
+        if not inputs.flags.writeable:  # nothing changes a read-only array's values under the memo
+            table.flags.writeable = False
+            _lit_tables.put(inputs, key, table, table.nbytes)
+    return table
+
+
 def _lit_table(lighting: Lighting, inputs: np.ndarray, two_side: bool, stage_normalize: bool = False) -> np.ndarray:
     """(..., 11) lighting inputs -> (..., 24) [front lo, hi, nominal, back lo, hi, nominal]."""
     flat = inputs.reshape(-1, inputs.shape[-1])
@@ -503,8 +520,8 @@ def _fragment_sets(scene: Scene, lines: Primitives, tris: Primitives, layout, ra
             table, flat = _colour_table(prims.attributes), _colour_table(prims.flat)
         elif lit_vertex or scene.shade_model == "flat":
             two = scene.lighting.two_side
-            table = _lit_table(scene.lighting, prims.attributes, two)
-            flat = _lit_table(scene.lighting, prims.flat, two)
+            table = _memoized_lit_table(scene.lighting, prims.attributes, two)
+            flat = _memoized_lit_table(scene.lighting, prims.flat, two)
         else:
             table, flat = prims.attributes, prims.flat  # per-fragment lighting: the inputs themselves
         # ties: with blending every tie rule's fragments (sums differ); otherwise one rule, and the edge union

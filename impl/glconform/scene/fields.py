@@ -238,6 +238,8 @@ class ListOf(Spec):
         return tuple(self.item.parse(v, _join(path, i)) for i, v in enumerate(value))
 
     def dump(self, value):
+        if type(self.item).dump is Spec.dump:  # items stored as they are dumped (vertex tuples): no per-item call
+            return list(value)
         return [self.item.dump(v) for v in value]
 
     def schema(self):
