@@ -102,9 +102,12 @@ def test_the_report_of_the_record_a_run_holds_equals_the_one_read_back(tmp_path)
     """build_report(recorded=...), as `glconform run` calls it with results.json as the run wrote it, makes the same
     files with the same bytes as the report read back from results.json."""
     from glconform.report import build_report
-    summary = run_suite(EXAMPLES, ["reference", "bresenham"], tmp_path / "run")
-    assert json.loads(json.dumps(summary.recorded)) == json.loads((tmp_path / "run" / "results.json").read_text())
-    build_report(tmp_path / "run", tmp_path / "held", recorded=summary.recorded)
+    odd = EXAMPLES[0].replace(id="examples/odd-text", description="10\u00b0 \u2013 </script><b>&amp;</b> \u2028")
+    summary = run_suite(EXAMPLES + [odd], ["reference", "bresenham"], tmp_path / "run")
+    written = (tmp_path / "run" / "results.json").read_bytes()
+    # results.json, put together from the scenes' own texts, is the record's JSON byte for byte
+    assert written == json.dumps(summary.recorded, separators=(",", ":"), allow_nan=False).encode()
+    build_report(tmp_path / "run", tmp_path / "held", recorded=summary.recorded, scene_json=summary.scene_json)
     build_report(tmp_path / "run", tmp_path / "read")
     held, read = ({p.relative_to(tmp_path / k): p.read_bytes() for p in (tmp_path / k).rglob("*") if p.is_file()}
                   for k in ("held", "read"))

@@ -176,7 +176,8 @@ def _cmd_run(args) -> int:
         return 130
     from .report import build_report
     # the scenes and the record results.json was just written from
-    index = build_report(run_dir, scenes=by_id, jobs=args.jobs, recorded=summary.recorded)
+    index = build_report(run_dir, scenes=by_id, jobs=args.jobs, recorded=summary.recorded,
+                         scene_json=summary.scene_json)
     lines = [f"shard {shard}: {len(scenes)} scene(s); merge the shards with: glconform merge OUT RUN..."] \
         if shard is not None else []
     lines.append("references: " + (f"golden images from {references}" if references else "rendered live"))

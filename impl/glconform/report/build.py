@@ -51,6 +51,11 @@ def js_json(value) -> str:
         text = json.dumps(value, ensure_ascii=False, separators=(",", ":"), allow_nan=False)
     except (ValueError, TypeError):
         text = json.dumps(_finite(value), ensure_ascii=False, separators=(",", ":"), allow_nan=False)
+    return script_safe(text)
+
+
+def script_safe(text: str) -> str:
+    """JSON text made safe inside a <script> element or a .js file (see js_json)."""
     for char, escape in (("<", "\\u003c"), (">", "\\u003e"), ("&", "\\u0026"),
                          ("\u2028", "\\u2028"), ("\u2029", "\\u2029")):
         text = text.replace(char, escape)
@@ -315,7 +320,7 @@ class ReportPlace:
 
 
 def build_report(run_dir: Path, out_dir: Path | None = None, scenes: dict | None = None,
-                 jobs: int = 1, recorded: dict | None = None) -> Path:
+                 jobs: int = 1, recorded: dict | None = None, scene_json: dict[str, str] | None = None) -> Path:
     """Build the HTML report of a run (a directory holding results.json, or that file); returns index.html.
     The report goes into the run directory unless out_dir is given. scenes: the Scene objects the run's
     results.json recorded, by id, when the caller has them (the run that just wrote it): they spare parsing the
@@ -323,18 +328,42 @@ def build_report(run_dir: Path, out_dir: Path | None = None, scenes: dict | None
     REPORT_PART_RESULTS results (the commands pass one per CPU; a script that passes more than 1 needs the
     `if __name__ == "__main__":` guard of Python's spawned processes); the files are the same either way.
     recorded: the content of the run's results.json, when the caller has just written it (run.RunSummary.recorded),
-    which spares reading it back (tens of MB for a default run)."""
+    which spares reading it back (tens of MB for a default run); scene_json: its scenes' JSON texts by id as
+    results.json holds them (run.RunSummary.scene_json), written as they are instead of encoded again."""
     run = load_run(run_dir) if recorded is None else run_from_record(results_path(run_dir), recorded)
     out_dir = Path(out_dir) if out_dir is not None else run.run_dir
     out_dir.mkdir(parents=True, exist_ok=True)
     files = out_dir / FILES_DIR
-    with AtomicBatch() as batch:  # a failure or Ctrl-C discards it: the previous report stays
+    parts = scene_parts(run, jobs)
+    # a failure or Ctrl-C discards the batch: the previous report stays; the pool's processes start (import) while
+    # this one writes the scenes
+    with AtomicBatch() as batch, _part_pool(jobs - 1 if len(parts) > 1 else 0) as pool:
         _copy_static(files / "static", batch)
-        place = ReportPlace(out_dir, files, _write_scenes(run, out_dir, files, batch),
+        place = ReportPlace(out_dir, files, _write_scenes(run, out_dir, files, batch, scene_json or {}),
                             {sid: k for k, sid in enumerate(sorted(run.scenes))}, detail_files(run))
-        _write_parts(run, scene_parts(run, jobs), place, scenes, batch, jobs - 1)
+        _write_parts(run, parts, place, scenes, batch, pool, jobs - 1)
         _write_index(run, out_dir, files, batch)
     return out_dir / "index.html"
+
+
+@contextlib.contextmanager
+def _part_pool(workers: int):
+    """`workers` processes for _write_part (spawned: this process may hold GL or thread state that a fork would
+    copy), started at once; None when there are none to start."""
+    if workers < 1:
+        yield None
+        return
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        for _ in range(workers):
+            with contextlib.suppress(Exception):  # a pool that cannot start: the parts are made here
+                pool.submit(_started)
+        yield pool
+
+
+def _started() -> None:
+    """A pool process's first call: unpickling it imports this module there."""
 
 
 def _write_index(run: Run, out_dir: Path, files: Path, batch: AtomicBatch) -> None:
@@ -370,27 +399,23 @@ def scene_parts(run: Run, jobs: int) -> list[list[int]]:
 
 
 def _write_parts(run: Run, parts: list[list[int]], place: ReportPlace, scenes: dict | None, batch: AtomicBatch,
-                 workers: int) -> None:
-    """The per-result files of every part. With several parts, `workers` processes (spawned: this process may
-    hold GL or thread state that a fork would copy) take parts from the front while this one takes them from the
-    back; the files a worker wrote are adopted by this batch. A part whose worker cannot start or dies is made
-    here."""
+                 pool, workers: int) -> None:
+    """The per-result files of every part. With several parts and a pool (_part_pool) of `workers` processes,
+    they take parts from the front while this one takes them from the back; the files a worker wrote are
+    adopted by this batch. A part whose worker cannot start or dies is made here."""
     todo = collections.deque(parts)
-    if len(todo) <= 1 or workers < 1:
+    if len(todo) <= 1 or pool is None:
         while todo:
             _write_here(run, todo.popleft(), place, scenes, batch)
         return
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-        running: dict = {}
-        try:
-            _take_parts(run, todo, running, pool, place, scenes, batch, workers)
-        except BaseException:  # the files of parts still in flight go into the batch, which discards them
-            for future in running:
-                with contextlib.suppress(BaseException):
-                    batch.adopt(future.result())
-            raise
+    running: dict = {}
+    try:
+        _take_parts(run, todo, running, pool, place, scenes, batch, workers)
+    except BaseException:  # the files of parts still in flight go into the batch, which discards them
+        for future in running:
+            with contextlib.suppress(BaseException):
+                batch.adopt(future.result())
+        raise
 
 
 def _take_parts(run: Run, todo: collections.deque, running: dict, pool, place: ReportPlace, scenes: dict | None,
@@ -456,13 +481,15 @@ def _write_results(run: Run, numbers: list[int], results: list[SceneResult], pla
             lines = []
 
 
-def _write_scenes(run: Run, out_dir: Path, files: Path, batch: AtomicBatch) -> dict[str, str]:
+def _write_scenes(run: Run, out_dir: Path, files: Path, batch: AtomicBatch, texts: dict[str, str]) -> dict[str, str]:
     """Each scene's JSON (for people and tools: glconform repro takes it) and script (for the page: file://
-    cannot fetch) once; returns scene id -> the JSON's URL."""
+    cannot fetch) once; returns scene id -> the JSON's URL. texts: scene id -> its JSON text where the caller
+    has it (as results.json encodes it, which is how it is encoded here otherwise)."""
     scene_files = {}
     for k, (scene_id, scene) in enumerate(sorted(run.scenes.items())):
         path = files / "scenes" / f"{k}.json"
-        text = js_json(scene)  # encoded once: script-safe JSON is still JSON (results.json holds finite numbers)
+        text = texts.get(scene_id) or json.dumps(scene, separators=(",", ":"), allow_nan=False)  # finite numbers
+        text = script_safe(text)  # encoded once: script-safe JSON is still JSON
         _write(batch, path, text)
         _write(batch, files / "scenes" / f"{k}.js",
                f"glconform.registerScene({js_json(url_to(path, out_dir))},{text});\n")

@@ -144,6 +144,7 @@ class RunWriter:
         self._directories: set[Path] = set()
         self._batch = AtomicBatch(deferred_dirs=self._directories) if batched else None
         self.recorded: dict | None = None  # the content of results.json once finish() wrote it
+        self.scene_json: dict[str, str] | None = None  # and each of its scenes as it is encoded there
 
     def write_images(self, result: SceneResult, scene: Scene, bits: int, tie_rule: str, expected: np.ndarray | None,
                      actual: np.ndarray | None, categories: np.ndarray | None) -> None:
@@ -197,15 +198,24 @@ class RunWriter:
 
     def finish(self, run_id: str, backends: list[OpenedBackend], results: list[SceneResult],
                scenes: dict[str, Scene]) -> Path:
-        """Write results.json; what it holds stays in self.recorded (for the report of the run that wrote it)."""
+        """Write results.json; what it holds stays in self.recorded and each scene's JSON text in self.scene_json
+        (for the report of the run that wrote it: the scenes are most of the file, encoded once)."""
         data = {"run_id": run_id, "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
                 "backends": [b.info.to_dict() if b.info else {"name": b.name, "kind": "unavailable",
                                                                "notes": b.error} for b in backends],
-                "results": [r.to_dict() for r in results],
-                "scenes": {sid: scene_to_dict(s) for sid, s in scenes.items()}}
-        self.recorded = data
-        return atomic_write_text(self.run_dir / "results.json",
-                                 json.dumps(data, indent=None, separators=(",", ":"), allow_nan=False))
+                "results": [r.to_dict() for r in results]}
+        dicts = {sid: scene_to_dict(s) for sid, s in scenes.items()}
+        self.scene_json = {sid: _json(d) for sid, d in dicts.items()}
+        # json.dumps(data | {"scenes": dicts}), put together from the scenes' texts
+        text = _json(data)[:-1] + ',"scenes":{' + ",".join(f"{_json(sid)}:{t}" for sid, t in self.scene_json.items()) \
+            + "}}"
+        self.recorded = {**data, "scenes": dicts}
+        return atomic_write_text(self.run_dir / "results.json", text)
+
+
+def _json(value) -> str:
+    """results.json's encoding: compact ASCII, finite numbers only."""
+    return json.dumps(value, separators=(",", ":"), allow_nan=False)
 
 
 def judge_scene(scene: Scene, opened: OpenedBackend, expected: np.ndarray, actual: np.ndarray, tolerance: Tolerance,
@@ -292,6 +302,7 @@ class RunSummary:
     backends: list[OpenedBackend]
     counts: dict[tuple[str, str], dict[str, int]] = field(default_factory=dict)  # (family, backend) -> verdicts
     recorded: dict | None = None  # what results.json holds, as written (build_report takes it instead of reading)
+    scene_json: dict[str, str] | None = None  # its scenes' JSON texts, by id (build_report writes them as they are)
 
     @property
     def new_failures(self) -> list[SceneResult]:
@@ -487,7 +498,7 @@ def _summarize_log(scenes: list[Scene], backend_names: list[str], run_dir: Path,
     results = [r for n in backend_names for r in per_spec[n]]
     writer = RunWriter(run_dir)
     writer.finish(run_dir.name, backends, results, {s.id: s for s in scenes})
-    return RunSummary(run_dir, results, backends, summarize(results), writer.recorded)
+    return RunSummary(run_dir, results, backends, summarize(results), writer.recorded, writer.scene_json)
 
 
 def example_scenes() -> list[Scene]:
