@@ -17,6 +17,7 @@ import numpy as np
 
 from ..reference.lighting import DEFAULT_READING, Reading, eye_normals, shade
 from ..scene import Lighting, Scene
+from ..objectmemo import ObjectMemo
 from .error_model import vertex_bounds, vertex_rgba8
 from .verdict import FAIL, Finding, Verdict
 
@@ -58,10 +59,26 @@ def scene_vertices(scene: Scene) -> VertexInputs:
                         np.tile(col, (k, 1)), np.repeat(np.array(sides), len(table)))
 
 
+_RGBA8 = ObjectMemo(64 << 20)  # VertexInputs -> reference_rgba8 per (lighting, reading), while they live
+
+
 def reference_rgba8(lighting: Lighting, v: VertexInputs, reading: Reading = DEFAULT_READING
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(lo, hi, nominal) RGBA8 per vertex: the float32 bound and the reference's own value under the reading; the
-    bound always holds the nominal value (a reading GL 2.1 admits is never outside it)."""
+    bound always holds the nominal value (a reading GL 2.1 admits is never outside it). Kept (read-only) while v
+    lives where v's arrays are read-only: a run's probe reads the same VertexInputs object on every backend."""
+    found = _RGBA8.get(v, (lighting, reading))
+    if found is None:
+        found = _reference_rgba8(lighting, v, reading)
+        if not any(getattr(v, f.name).flags.writeable for f in dataclasses.fields(v)):
+            for array in found:
+                array.flags.writeable = False
+            _RGBA8.put(v, (lighting, reading), found, sum(a.nbytes for a in found))
+    return found
+
+
+def _reference_rgba8(lighting: Lighting, v: VertexInputs, reading: Reading
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     lo = np.zeros((len(v.eye), 4), np.int64)
     hi, nominal = lo.copy(), lo.copy()
     for back in (False, True):

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import collections
 import contextlib
+import functools
 import json
 import math
 import os
@@ -75,10 +76,13 @@ def _finite(value):
 
 def url_to(target: Path, start: Path) -> str:
     """A relative URL from the directory `start` to the file `target` (quoted: ids may hold '#', '?' or '%')."""
-    target, start = os.path.abspath(target), os.path.abspath(start)
+    target, start = os.path.abspath(target), _absolute(start)
     inside = target.startswith(start.rstrip(os.sep) + os.sep)  # most of a report's links: no walk up needed
     rel = target[len(start.rstrip(os.sep)) + 1:] if inside else os.path.relpath(target, start)
     return quote(rel.replace(os.sep, "/"), safe="/")
+
+
+_absolute = functools.lru_cache(maxsize=64)(os.path.abspath)  # a report links from a few folders, thousands of times
 
 
 def heat_gradient() -> str:
@@ -129,6 +133,7 @@ class RunImages:
         self.run, self.scene_id = run, None
         self.images: dict[tuple[str, str], tuple[np.ndarray | None, str | None]] = {}
         self.planes: dict[tuple[str, str], dict | None] = {}
+        self.urls: dict[str, str] = {}  # run-relative image path -> its URL (a reference image serves many results)
 
     def start_scene(self, scene_id: str) -> None:
         if scene_id != self.scene_id:
@@ -149,6 +154,11 @@ class RunImages:
         if error is not None:
             warnings.append(f"{kind} image: {error}")
         return image
+
+    def url(self, rel: str, out_dir: Path) -> str:
+        if rel not in self.urls:
+            self.urls[rel] = url_to(os.path.join(self.run.run_dir, rel), out_dir)
+        return self.urls[rel]
 
     def plane(self, r: SceneResult, kind: str, image: np.ndarray | None) -> dict | None:
         key = (r.images.get(kind), kind == "categories")
@@ -179,7 +189,7 @@ def scene_detail(run: Run, n: int, r: SceneResult, out_dir: Path, run_images: Ru
     images: dict[str, str] = {}
     for kind, image in (("expected", expected), ("actual", actual)):
         if image is not None:
-            images[kind] = url_to(run.run_dir / r.images[kind], out_dir)
+            images[kind] = run_images.url(r.images[kind], out_dir)
     heat_max = None  # the page draws the heat map (and the category overlay) from the planes, as heat_map does
     if expected is not None and actual is not None:
         if r.images["expected"] == r.images["actual"]:

@@ -19,6 +19,7 @@ import numpy as np
 from ..backends.base import check_image
 from ..compare.lighting_terms import LightingJudgement, VertexInputs, judge_vertices, lighting_verdict, scene_vertices
 from ..compare.verdict import Verdict
+from ..objectmemo import ObjectMemo
 from ..reference.lighting import DEFAULT_READING, Reading
 from ..scene import Draw, Scene
 
@@ -106,6 +107,7 @@ def probe_batches(scene: Scene, v: VertexInputs) -> list[ProbeBatch]:
 
 
 _PROBES: dict[tuple[str, str], tuple[VertexInputs, list[ProbeBatch]]] = {}
+_PROBED = ObjectMemo()  # a scene's VertexInputs -> those its probe batches read, in their order
 MAX_KEPT = 1024  # scenes whose probes a process keeps (a default run has about a hundred lit ones)
 
 
@@ -135,8 +137,13 @@ def probe_colours(backend, scene: Scene, name: str = "backend",
         colours.append(image[batch.sample[:, 1], batch.sample[:, 0]].astype(np.int64))
     if not read:
         return v.take(np.zeros(0, np.int64)), np.zeros((0, 4), np.int64)
-    order = np.concatenate(read)
-    return v.take(order), np.concatenate(colours)
+    probed = _PROBED.get(v)  # the same vertices in the same order for every backend: one object (its bounds are
+    if probed is None:       # memoized with it, compare.lighting_terms.reference_rgba8)
+        probed = v.take(np.concatenate(read))
+        for f in dataclasses.fields(probed):
+            getattr(probed, f.name).flags.writeable = False
+        _PROBED.put(v, (), probed)
+    return probed, np.concatenate(colours)
 
 
 def probes_lighting(scene: Scene) -> bool:
