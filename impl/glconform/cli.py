@@ -134,12 +134,13 @@ def _cmd_repro(args) -> int:
 
 def _cmd_run(args) -> int:
     from pathlib import Path
-    from .run import Progress, default_backend_names, run_suite, suite_scenes
+    from .run import default_backend_names
     from .run.paths import Paths
-    from .run.runner import RunInterrupted
+    from .run.runner import start_run_workers
     from .run.selection import check_backend_names
     from .run.shard import Shard
-    from .run.store import ResultLog, RunSettings, create_run_dir, resume_dir
+    from .run.store import RunSettings, resume_dir
+    run_dir = None
     if args.resume:  # what to run comes from the run's own run.json
         run_dir = resume_dir(Path(args.out), args.resume)
         settings = RunSettings.read(run_dir)
@@ -151,6 +152,22 @@ def _cmd_run(args) -> int:
         settings = RunSettings(args.family, args.backend or default_backend_names(),
                                str(paths.references) if paths.references else None, str(paths.expectations),
                                _tolerance_overrides(args), args.timeout, args.shard)
+    started = start_run_workers(args.jobs, len(settings.backends))  # they start while the scenes are built
+    try:
+        return _run_and_report(args, settings, run_dir, started)
+    finally:
+        if started is not None:
+            started.stop()
+
+
+def _run_and_report(args, settings, run_dir, started) -> int:
+    """The suite's scenes on the settings' backends (in the run directory `run_dir` to resume, else a new one),
+    then the report and the summary."""
+    from pathlib import Path
+    from .run import Progress, run_suite, suite_scenes
+    from .run.runner import RunInterrupted
+    from .run.shard import Shard
+    from .run.store import ResultLog, create_run_dir
     scenes = suite_scenes(settings.families)  # a bad family is refused before any directory is made
     shard = Shard.parse(settings.shard) if settings.shard else None
     if shard is not None:
@@ -166,7 +183,7 @@ def _cmd_run(args) -> int:
     try:
         summary = run_suite(scenes, names, run_dir, references, Path(settings.expectations),
                             settings.tolerance, progress.step, jobs=args.jobs, timeout=settings.timeout,
-                            resume=bool(args.resume))
+                            resume=bool(args.resume), started=started)
     except RunInterrupted as e:
         from .report import build_report
         index = build_report(run_dir, scenes=by_id)

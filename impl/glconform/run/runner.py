@@ -33,7 +33,7 @@ from .convention import (LineInterpolation, SubpixelPrecision, describe_reading,
 from .lighting_probe import judge_lighting
 from .selection import EXAMPLES, SelectionError, check_family_names, known_families
 from .store import COMPLETE, INTERRUPTED, ResultLog, RunSettings, new_run_id as store_new_run_id
-from .workers import LostWorker, run_parallel
+from .workers import LostWorker, StartedWorkers, run_parallel
 from .expectations import NEW_FAILURE, Expectations, load_expectations
 from .golden import TIE_RULE, GoldenError, GoldenStore, expected_image, golden_key
 from ..imagefile import FAST_COMPRESSION, write_image
@@ -429,13 +429,15 @@ class RunInterrupted(KeyboardInterrupt):
 def run_suite(scenes: list[Scene], backend_names: list[str], run_dir: Path, references: Path | None = None,
               expectations_dir: Path | None = None, tolerance_overrides: dict | None = None,
               progress: Callable[[str], None] | None = None, jobs: int = 1,
-              timeout: float | None = None, resume: bool = False) -> RunSummary:
+              timeout: float | None = None, resume: bool = False, started: StartedWorkers | None = None
+              ) -> RunSummary:
     """Run every scene on every backend; write images, results.jsonl (as results arrive) and results.json.
 
     With jobs > 1, backends run side by side in spawned worker processes (one process per backend), so the
     comparator's work on one backend overlaps the rendering of another. With resume, the (scene, backend) pairs
     already in run_dir's results.jsonl are kept and not run again. Ctrl-C raises RunInterrupted after writing
-    results.json from what was finished."""
+    results.json from what was finished. started: worker processes start_run_workers started, which the run uses
+    (or stops, when it runs in this process)."""
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     check_unique_ids(scenes)
@@ -453,11 +455,13 @@ def run_suite(scenes: list[Scene], backend_names: list[str], run_dir: Path, refe
 
     try:
         if jobs <= 1 or len(todo) <= 1:
+            if started is not None:
+                started.stop()
             for name, idx in todo.items():
                 _run_backend(*task(name, idx), progress=progress)
         else:
             lost = LostWorker(scenes, hashes, run_dir, expectations_dir, progress, task)
-            run_parallel(_run_backend, {n: task(n, idx) for n, idx in todo.items()}, jobs, progress, lost)
+            run_parallel(_run_backend, {n: task(n, idx) for n, idx in todo.items()}, jobs, progress, lost, started)
     except KeyboardInterrupt:
         previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the summary short
         try:
@@ -469,6 +473,13 @@ def run_suite(scenes: list[Scene], backend_names: list[str], run_dir: Path, refe
     summary = _summarize_log(scenes, backend_names, run_dir, expectations_dir)
     RunSettings.set_state(run_dir, COMPLETE)
     return summary
+
+
+def start_run_workers(jobs: int, backends: int) -> StartedWorkers | None:
+    """The worker processes a run of `backends` backends with `jobs` jobs will use, started now (their imports
+    overlap the caller's building of the scenes); None where the run will not use any."""
+    count = min(jobs, backends)
+    return StartedWorkers(_run_backend, count) if count > 1 else None
 
 
 def _summarize_log(scenes: list[Scene], backend_names: list[str], run_dir: Path,

@@ -60,22 +60,45 @@ class _Worker:
     spec: str | None = None  # the backend task in flight
 
 
+class StartedWorkers:
+    """Worker processes started ahead of their tasks (a run starts them before it builds its scenes, so that their
+    start, mostly imports, overlaps that work), handed to run_parallel; stop() ends those it did not take."""
+
+    def __init__(self, target: Callable, count: int):
+        self.target = target
+        self.workers = [_start_worker(target) for _ in range(count)]
+
+    def take(self, target: Callable) -> list["_Worker"]:
+        taken, self.workers = (self.workers, []) if target is self.target else ([], self.workers)
+        return taken
+
+    def stop(self) -> None:
+        _stop_workers(self.workers)
+        self.workers = []
+
+
+def _start_worker(target: Callable) -> "_Worker":
+    conn, child_conn = mp.get_context("spawn").Pipe(duplex=True)
+    proc = mp.get_context("spawn").Process(target=_child, args=(target, child_conn), name="glconform-run-worker")
+    _start_ignoring_sigint(proc)
+    child_conn.close()  # the worker holds the only other end: its death reads as end of file
+    return _Worker(proc, conn)
+
+
 def run_parallel(target: Callable, tasks: dict[str, tuple], jobs: int, progress: Callable[[str], None] | None,
-                 lost: Callable[[str, str], tuple | None]) -> None:
+                 lost: Callable[[str, str], tuple | None], started: StartedWorkers | None = None) -> None:
     """Run target(*tasks[spec], progress=...) for every spec in up to `jobs` worker processes, each taking the next
     task when it finishes one. When a worker dies, call lost(spec in flight, why) and, if it returns new arguments,
-    queue the spec again with them; the worker is replaced and the other workers go on."""
-    ctx = mp.get_context("spawn")
+    queue the spec again with them; the worker is replaced and the other workers go on. started: workers already
+    started for `target`, used first."""
     pending = deque(tasks.items())
-    workers: list[_Worker] = []
+    workers: list[_Worker] = started.take(target) if started is not None else []
+    _stop_workers(workers[max(jobs, 1):])
+    del workers[max(jobs, 1):]
     try:
         while pending or any(w.spec is not None for w in workers):
             while pending and sum(w.spec is None for w in workers) == 0 and len(workers) < max(jobs, 1):
-                conn, child_conn = ctx.Pipe(duplex=True)
-                proc = ctx.Process(target=_child, args=(target, child_conn), name="glconform-run-worker")
-                _start_ignoring_sigint(proc)
-                child_conn.close()  # the worker holds the only other end: its death reads as end of file
-                workers.append(_Worker(proc, conn))
+                workers.append(_start_worker(target))
             for w in workers:
                 if w.spec is None and pending and w.proc.is_alive():
                     w.spec, args = pending.popleft()
@@ -102,17 +125,21 @@ def run_parallel(target: Callable, tasks: dict[str, tuple], jobs: int, progress:
                 w.spec = None
         raise
     finally:  # done, Ctrl-C or an error here: stop the workers; what they logged stays
-        for w in workers:
-            _send(w, None)
-        for w in workers:
-            w.proc.join(2 if w.spec is None else 0)
-            if w.proc.is_alive():
-                w.proc.terminate()
-                w.proc.join(10)
-            if w.proc.is_alive():
-                w.proc.kill()
-                w.proc.join()
-            w.conn.close()
+        _stop_workers(workers)
+
+
+def _stop_workers(workers: list["_Worker"]) -> None:
+    for w in workers:
+        _send(w, None)
+    for w in workers:
+        w.proc.join(2 if w.spec is None else 0)
+        if w.proc.is_alive():
+            w.proc.terminate()
+            w.proc.join(10)
+        if w.proc.is_alive():
+            w.proc.kill()
+            w.proc.join()
+        w.conn.close()
 
 
 def _start_ignoring_sigint(proc: mp.Process) -> None:
