@@ -158,8 +158,9 @@ def test_a_batch_changes_nothing_before_it_commits_then_everything(tmp_path):
     assert sorted(p.name for p in tmp_path.rglob("*") if p.is_file()) == ["c.bin", "d.png", "old.txt"]
 
 
-def _recorded_fsyncs(monkeypatch) -> list[str]:
-    """The real fsync runs; its calls are recorded (by path, from /proc/self/fd)."""
+def test_a_batch_fsyncs_each_file_and_each_directory_once(tmp_path, monkeypatch):
+    """The batched flush is still every file's own fsync (before its rename), plus one per directory, not one per
+    file; the real fsync runs, its calls are only recorded (by path, from /proc/self/fd)."""
     synced = []
     real = os.fsync
 
@@ -167,45 +168,20 @@ def _recorded_fsyncs(monkeypatch) -> list[str]:
         synced.append(os.readlink(f"/proc/self/fd/{fd}"))
         real(fd)
     monkeypatch.setattr(os, "fsync", recording)
-    return synced
-
-
-@pytest.mark.parametrize("early", [False, True])
-def test_a_batch_fsyncs_each_file_and_each_directory_once(tmp_path, monkeypatch, early):
-    """The batched flush is still every file's own fsync (before its rename; with sync_early as it is written),
-    plus one per directory, not one per file."""
-    synced = _recorded_fsyncs(monkeypatch)
-    with AtomicBatch(sync_early=early) as batch:
+    with AtomicBatch() as batch:
         for k in range(40):
             batch.write_text(tmp_path / f"d{k % 4}" / f"{k}.js", f"x{k}")
     files = [p for p in synced if p.endswith(".tmp")]
     dirs = [p for p in synced if not p.endswith(".tmp")]
     assert len(files) == len(set(files)) == 40  # the temporary names: each fsync'd before it was renamed
     assert sorted(dirs) == sorted(str(tmp_path / f"d{k}") for k in range(4))
-    assert sorted(p.name for p in tmp_path.rglob("*.js")) == sorted(f"{k}.js" for k in range(40))
 
 
-def test_detached_files_are_fsynced_where_written_and_only_renamed_by_the_adopting_batch(tmp_path, monkeypatch):
-    synced = _recorded_fsyncs(monkeypatch)
-    with AtomicBatch(sync_early=True) as worker:
-        for k in range(5):
-            worker.write_text(tmp_path / f"{k}.js", f"x{k}")
-        handed = worker.detach()
-    assert len([p for p in synced if p.endswith(".tmp")]) == 5 and len(worker) == 0
-    assert not list(tmp_path.glob("*.js"))  # nothing in place before the adopting batch commits
-    with AtomicBatch() as batch:
-        batch.write_text(tmp_path / "own.js", "own")
-        batch.adopt(handed)
-    assert len([p for p in synced if p.endswith(".tmp")]) == 6  # the adopted five were not fsync'd again
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["0.js", "1.js", "2.js", "3.js", "4.js", "own.js"]
-
-
-@pytest.mark.parametrize("early", [False, True])
-def test_an_interrupted_batch_leaves_no_file_and_no_temporary_file(tmp_path, early):
+def test_an_interrupted_batch_leaves_no_file_and_no_temporary_file(tmp_path):
     keep = tmp_path / "keep.txt"
     keep.write_text("before")
     with pytest.raises(KeyboardInterrupt):
-        with AtomicBatch(sync_early=early) as batch:
+        with AtomicBatch() as batch:
             batch.write_text(keep, "after")
             batch.write_text(tmp_path / "sub" / "new.txt", "new")
             raise KeyboardInterrupt
@@ -222,15 +198,12 @@ def test_a_batch_on_a_full_disk_names_the_file_and_leaves_nothing(full_fs):
     assert sorted(p.name for p in full_fs.iterdir()) == ["filler"]  # not even the file that fitted
 
 
-@pytest.mark.parametrize("early", [False, True])
-def test_a_failed_fsync_in_a_batch_changes_no_destination(tmp_path, monkeypatch, early):
+def test_a_failed_fsync_in_a_batch_changes_no_destination(tmp_path, monkeypatch):
     (tmp_path / "a.txt").write_text("old")
 
     def failing_fsync(fd):
         raise OSError(5, "Input/output error")
-    if early:  # the fsyncs run as the files are written; their failure is the commit's
-        monkeypatch.setattr(os, "fsync", failing_fsync)
-    batch = AtomicBatch(sync_early=early)
+    batch = AtomicBatch()
     batch.write_text(tmp_path / "a.txt", "new")
     batch.write_text(tmp_path / "b.txt", "new")
     monkeypatch.setattr(os, "fsync", failing_fsync)

@@ -16,7 +16,7 @@ import errno
 import os
 import tempfile
 import threading
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Callable
 
@@ -112,15 +112,11 @@ class AtomicBatch:
     The destinations are renamed in the order they were first written: write the file that makes the rest
     reachable (a page, an index) last."""
 
-    def __init__(self, deferred_dirs: set[Path] | None = None, sync_early: bool = False) -> None:
+    def __init__(self, deferred_dirs: set[Path] | None = None) -> None:
         """deferred_dirs: collect the directories here instead of fsyncing them at commit, for a caller that
-        makes many small batches durable together later (sync_directories). sync_early: fsync each file as soon
-        as it is written, in the background (commit waits for them), for a batch that writes thousands of files
-        and commits once: the waiting overlaps the work that makes the next files."""
+        makes many small batches durable together later (sync_directories)."""
         self._pending: dict[Path, Path] = {}  # destination -> its temporary file, in writing order
         self._deferred = deferred_dirs
-        self._sync_early = sync_early
-        self._syncs: dict[Path, Future | None] = {}  # destination -> its fsync in flight (None: done elsewhere)
         self._made: set[Path] = set()  # directories this batch made or found (a run writes thousands of files)
 
     def __len__(self) -> int:
@@ -154,10 +150,6 @@ class AtomicBatch:
             with contextlib.suppress(OSError):
                 old.unlink()
         self._pending[path] = tmp
-        if self._sync_early:
-            self._syncs[path] = _sync_pool().submit(_synced, path, tmp)
-        else:
-            self._syncs.pop(path, None)  # written here again after an adopted copy: fsync'd at commit
         return path
 
     def _temporary(self, path: Path) -> Path:
@@ -186,9 +178,7 @@ class AtomicBatch:
         pending, self._pending = self._pending, {}
         renamed: list[Path] = []
         try:
-            self._wait_syncs(pending)
-            _each(lambda dest: _synced(dest, pending[dest]), [d for d in pending if d not in self._syncs])
-            self._syncs = {}
+            _each(lambda dest: _synced(dest, pending[dest]), list(pending))
             for dest, tmp in pending.items():
                 os.chmod(tmp, 0o644)
                 try:
@@ -207,46 +197,25 @@ class AtomicBatch:
             sync_directories(directories)  # the renames made durable
         return renamed
 
-    def _wait_syncs(self, pending: dict[Path, Path]) -> None:
-        """Wait for the early fsyncs of `pending`; the first error is raised after all have finished."""
-        errors = [future.exception() for dest, future in self._syncs.items()
-                  if future is not None and dest in pending]
-        first = next((e for e in errors if e is not None), None)
-        if first is not None:
-            raise first
-
     def detach(self) -> dict[Path, Path]:
         """Hand the written, not yet committed files (destination -> temporary file) to another batch, which
         adopt()s them (a worker process writes, the batch of the process that started it commits); this batch is
-        empty after. The files are fsync'd first: the adopting batch only renames them."""
+        empty after."""
         pending, self._pending = self._pending, {}
-        try:
-            self._wait_syncs(pending)
-            _each(lambda dest: _synced(dest, pending[dest]), [d for d in pending if d not in self._syncs])
-        except BaseException:
-            self._pending = pending  # still this batch's: discard() removes them
-            raise
-        self._syncs = {}
         return pending
 
     def adopt(self, pending: dict[Path, Path]) -> None:
-        """Take over the files another batch detach()ed (and fsync'd), as if written here (in their order, after
-        ours)."""
+        """Take over the files another batch detach()ed, as if written here (in their order, after ours)."""
         for dest, tmp in pending.items():
             old = self._pending.pop(dest, None)
             if old is not None and old != tmp:
                 with contextlib.suppress(OSError):
                     old.unlink()
             self._pending[Path(dest)] = Path(tmp)
-            self._syncs[Path(dest)] = None
 
     def discard(self) -> None:
         """Remove every temporary file; no destination is touched."""
         pending, self._pending = self._pending, {}
-        for future in self._syncs.values():  # an fsync in flight finishes before its file goes
-            if future is not None:
-                future.exception()
-        self._syncs = {}
         for tmp in pending.values():
             with contextlib.suppress(OSError):
                 tmp.unlink()

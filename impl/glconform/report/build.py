@@ -347,7 +347,7 @@ def build_report(run_dir: Path, out_dir: Path | None = None, scenes: dict | None
     parts = scene_parts(run, jobs)
     # a failure or Ctrl-C discards the batch: the previous report stays; the pool's processes start (import) while
     # this one writes the scenes
-    with AtomicBatch(sync_early=True) as batch, _part_pool(jobs - 1 if len(parts) > 1 else 0) as pool:
+    with AtomicBatch() as batch, _part_pool(jobs - 1 if len(parts) > 1 else 0) as pool:
         _copy_static(files / "static", batch)
         place = ReportPlace(out_dir, files, _write_scenes(run, out_dir, files, batch, scene_json or {}),
                             {sid: k for k, sid in enumerate(sorted(run.scenes))}, detail_files(run))
@@ -467,7 +467,7 @@ def _write_part(run: Run, numbers: list[int], results: list[SceneResult], place:
                 scenes: dict | None) -> dict[Path, Path]:
     """_write_results in a worker process: the files written (destination -> temporary file), for the batch of
     the process that builds the report to commit; an error removes them."""
-    with AtomicBatch(sync_early=True) as batch:
+    with AtomicBatch() as batch:
         _write_results(run, numbers, results, place, scenes, batch)
         return batch.detach()
 
