@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from glconform.run.golden import (GOLDEN_BITS, GOLDEN_TIE_RULES, GoldenError, GoldenStore, default_references_dir,
-                              golden_key, golden_path)
+                              golden_file_bytes, golden_key, golden_path)
 from glconform.imagefile import read_image
 from glconform.reference import render
 from glconform.run import suite_scenes
@@ -56,6 +56,17 @@ def test_metadata_names_hash_bits_generator_and_tie_rule(one_scene_store):
     assert meta["glconform:subpixel_bits"] == "8"
     assert meta["glconform:tie_rule"] == "top-left"
     assert meta["glconform:generator"].startswith("glconform ")
+
+
+def test_a_loaded_golden_gives_its_file_bytes_while_the_file_is_unchanged(one_scene_store):
+    """What a run copies into its directory instead of encoding the golden's pixels again."""
+    store, scene = one_scene_store
+    path = golden_path(store.root, scene.id, 8)
+    image = store.load(scene, 8)
+    assert golden_file_bytes(image) == path.read_bytes()
+    assert golden_file_bytes(image.copy()) is None and golden_file_bytes(render(scene)) is None  # not a golden
+    store.update([scene], "all", bits_list=(8,), tie_rules=("top-left",))  # the same pixels, a new file
+    assert golden_file_bytes(image) is None
 
 
 def test_missing_golden_names_the_file_and_the_fix(one_scene_store):

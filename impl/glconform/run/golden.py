@@ -16,7 +16,7 @@ import numpy as np
 from .. import __version__
 from ..atomic import atomic_write_text
 from ..imagefile import ImageFileError, read_image, write_image
-from ..objectmemo import BoundedMemo
+from ..objectmemo import BoundedMemo, ObjectMemo
 from ..reference import DEFAULT_READING, Reading, render
 from ..reference.lighting import reading_matters
 from ..reference.triangles import TIE_RULES
@@ -57,6 +57,7 @@ def golden_path(root: Path, scene_id: str, bits: int, tie_rule: str = TIE_RULE) 
 # rewritten on disk is read again; images are read-only.
 GOLDEN_MEMO_BYTES = 64 << 20
 _decoded = BoundedMemo(GOLDEN_MEMO_BYTES)
+_sources = ObjectMemo()  # a decoded golden image -> the memo key (path and identity) of the file it came from
 
 
 def _read_golden(path: Path) -> tuple[np.ndarray, dict[str, str]]:
@@ -75,7 +76,22 @@ def _read_golden(path: Path) -> tuple[np.ndarray, dict[str, str]]:
         found = read_image(path)
         found[0].flags.writeable = False
         _decoded.put(key, found, found[0].nbytes)
+        _sources.put(found[0], (), key)
     return found
+
+
+def golden_file_bytes(image: np.ndarray) -> bytes | None:
+    """The bytes of the golden file `image` was decoded from, while that file is still the one decoded (a run
+    copies them instead of encoding the same pixels again); None for any other image."""
+    key = _sources.get(image)
+    if key is None:
+        return None
+    try:
+        data = Path(key[0]).read_bytes()
+        st = os.stat(key[0])
+    except OSError:
+        return None
+    return data if (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns) == key[1:] else None
 
 
 @dataclass

@@ -35,7 +35,7 @@ from .selection import EXAMPLES, SelectionError, check_family_names, known_famil
 from .store import COMPLETE, INTERRUPTED, ResultLog, RunSettings, new_run_id as store_new_run_id
 from .workers import LostWorker, StartedWorkers, run_parallel
 from .expectations import NEW_FAILURE, Expectations, load_expectations
-from .golden import TIE_RULE, GoldenError, GoldenStore, expected_image, golden_key
+from .golden import TIE_RULE, GoldenError, GoldenStore, expected_image, golden_file_bytes, golden_key
 from ..imagefile import FAST_COMPRESSION, write_image
 from ..reference import DEFAULT_READING, Reading
 from ..scene import Scene, scene_hash, scene_to_dict
@@ -178,7 +178,11 @@ class RunWriter:
             if rel not in self._expected_written:
                 path = contained(self.run_dir, rel)
                 if not path.is_file():  # written by this process, another worker or the run this one resumes
-                    write_image(path, expected, batch=batch, compression=FAST_COMPRESSION)
+                    golden = golden_file_bytes(expected)  # the golden file itself, when the image is one
+                    if golden is not None:
+                        batch.write_bytes(path, golden)
+                    else:
+                        write_image(path, expected, batch=batch, compression=FAST_COMPRESSION)
                 self._expected_written.add(rel)
             result.images["expected"] = str(rel)
         if actual is None:
