@@ -35,6 +35,7 @@ from .selection import EXAMPLES, SelectionError, check_family_names, known_famil
 from .store import COMPLETE, INTERRUPTED, ResultLog, RunSettings, new_run_id as store_new_run_id
 from .workers import LostWorker, StartedWorkers, run_parallel
 from .expectations import NEW_FAILURE, Expectations, load_expectations
+from ..objectmemo import BoundedMemo
 from .golden import TIE_RULE, GoldenError, GoldenStore, expected_image, golden_file_bytes, golden_key
 from ..imagefile import FAST_COMPRESSION, write_image
 from ..reference import DEFAULT_READING, Reading
@@ -222,6 +223,17 @@ def _json(value) -> str:
     return json.dumps(value, separators=(",", ":"), allow_nan=False)
 
 
+JUDGED_MEMO_BYTES = 64 << 20
+# (scene, the two images' digests, how they are judged) -> their comparison: the comparator is a pure function of
+# these, and backends that share a rasterizer (OSMesa and EGL llvmpipe, the classic line algorithms) often draw a
+# scene's image identically; the lighting probe, which asks the backend itself, is never memoized
+_judged = BoundedMemo(JUDGED_MEMO_BYTES)
+
+
+def _digest(image: np.ndarray) -> tuple:
+    return image.shape, str(image.dtype), hashlib.sha1(np.ascontiguousarray(image).data).digest()
+
+
 def judge_scene(scene: Scene, opened: OpenedBackend, expected: np.ndarray, actual: np.ndarray, tolerance: Tolerance,
                 bits: int, backend_bits: int, content_hash: str | None = None) -> Comparison:
     """A backend's image of a scene judged as a run judges it: the comparator against the reference drawn by the
@@ -230,9 +242,17 @@ def judge_scene(scene: Scene, opened: OpenedBackend, expected: np.ndarray, actua
     lighting equation per vertex (run.lighting_probe; content_hash: the scene's, to reuse its probe scenes).
     `glconform compare` and runs share it."""
     alpha_bits = opened.info.alpha_bits
-    comparison = compare(scene, expected, actual, tolerance, backend_bits, bits, alpha_bits=alpha_bits)
-    comparison = judge_admissible(scene, expected, actual, tolerance, bits, opened.tie_rule, opened.reading,
-                                  comparison, alpha_bits=alpha_bits, backend_bits=backend_bits)
+    key = None if content_hash is None else (
+        scene.id, content_hash, _digest(expected), _digest(actual), tolerance, bits, backend_bits, alpha_bits,
+        opened.tie_rule, opened.reading)
+    comparison = _judged.get(key) if key is not None else None
+    if comparison is None:
+        comparison = compare(scene, expected, actual, tolerance, backend_bits, bits, alpha_bits=alpha_bits)
+        comparison = judge_admissible(scene, expected, actual, tolerance, bits, opened.tie_rule, opened.reading,
+                                      comparison, alpha_bits=alpha_bits, backend_bits=backend_bits)
+        if key is not None:
+            comparison.category_map.flags.writeable = comparison.difference.flags.writeable = False
+            _judged.put(key, comparison, comparison.category_map.nbytes + comparison.difference.nbytes)
     v = judge_lighting(scene, opened.backend, comparison.verdict, opened.name, opened.reading, alpha_bits,
                        content_hash)
     if v.verdict == FAIL and scene.lighting is not None and opened.reading_neither:
