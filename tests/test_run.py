@@ -203,3 +203,31 @@ def test_scene_timeout_reaches_the_backend(tmp_path):
     (result,) = summary.results
     assert result.verdict == "error" and "0.5" in result.message
     assert clock.perf_counter() - start < 10
+
+
+def test_identical_images_are_judged_once_and_other_judgements_afresh(monkeypatch):
+    """A run's memo of judged images: two backends that drew the same pixels get the comparison computed for the
+    first; a different tolerance (or different pixels) is judged again, and the memo's answer is the comparator's."""
+    import dataclasses
+    import glconform.run.runner as runner
+    from glconform.compare import compare, default_tolerance
+    from glconform.reference import render
+    from glconform.scene import scene_hash
+    scene = next(s for s in EXAMPLES if s.id == "examples/line")
+    dda, bresenham = runner.open_backends(["dda", "bresenham"])
+    expected, actual = render(scene), bresenham.backend.render(scene)
+    assert not np.array_equal(expected, actual)
+    calls = []
+    monkeypatch.setattr(runner, "compare", lambda *a, **k: calls.append(1) or compare(*a, **k))
+    tolerance, h = default_tolerance(scene), scene_hash(scene)
+    first = runner.judge_scene(scene, bresenham, expected, actual, tolerance, 8, 8, h)
+    again = runner.judge_scene(scene, dda, expected.copy(), actual.copy(), tolerance, 8, 8, h)
+    assert len(calls) == 1 and again.verdict == first.verdict
+    assert np.array_equal(again.category_map, first.category_map)
+    assert first.verdict == compare(scene, expected, actual, tolerance, 8, 8).verdict
+    wider = dataclasses.replace(tolerance, shading_lsb=tolerance.shading_lsb + 1)
+    runner.judge_scene(scene, bresenham, expected, actual, wider, 8, 8, h)
+    other = actual.copy()
+    other[0, 0, 0] ^= 1
+    runner.judge_scene(scene, bresenham, expected, other, tolerance, 8, 8, h)
+    assert len(calls) == 3
