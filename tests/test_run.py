@@ -10,6 +10,7 @@ from glconform.run.expectations import (EXPECTED_FAILURE, NEW_FAILURE, UNEXPECTE
                                     load_expectations, write_expectations)
 from glconform.run.golden import GoldenStore
 from glconform.backends.reference_backend import ReferenceBackend
+from glconform.objectmemo import BoundedMemo
 from glconform.run import OpenedBackend, evaluate, run_suite, suite_scenes
 
 EXAMPLES = suite_scenes(["examples"])
@@ -141,6 +142,7 @@ def test_an_internal_failure_on_one_scene_is_an_error_result(monkeypatch):
     def broken(*args, **kwargs):
         raise ZeroDivisionError("comparator bug")
     monkeypatch.setattr(run, "compare", broken)
+    monkeypatch.setattr(run, "_judged", BoundedMemo())  # not an image judged earlier in this process
     result = evaluate(LINE, opened(ReferenceBackend()), None, None)
     assert result.verdict == "error"
     assert "glconform failed on this scene: ZeroDivisionError: comparator bug" in result.message
@@ -219,6 +221,7 @@ def test_identical_images_are_judged_once_and_other_judgements_afresh(monkeypatc
     assert not np.array_equal(expected, actual)
     calls = []
     monkeypatch.setattr(runner, "compare", lambda *a, **k: calls.append(1) or compare(*a, **k))
+    monkeypatch.setattr(runner, "_judged", BoundedMemo())  # nothing judged earlier in this process
     tolerance, h = default_tolerance(scene), scene_hash(scene)
     first = runner.judge_scene(scene, bresenham, expected, actual, tolerance, 8, 8, h)
     again = runner.judge_scene(scene, dda, expected.copy(), actual.copy(), tolerance, 8, 8, h)
