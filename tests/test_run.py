@@ -234,3 +234,14 @@ def test_identical_images_are_judged_once_and_other_judgements_afresh(monkeypatc
     other[0, 0, 0] ^= 1
     runner.judge_scene(scene, bresenham, expected, other, tolerance, 8, 8, h)
     assert len(calls) == 3
+
+
+def test_a_parallel_run_records_exactly_what_it_holds(tmp_path):
+    """With workers (the scenes may be encoded while one of them has no task left), results.json is the record's
+    JSON byte for byte and the scenes' texts are theirs."""
+    summary = run_suite(EXAMPLES, ["reference", "dda", "bresenham"], tmp_path / "run", jobs=2)
+    written = (tmp_path / "run" / "results.json").read_bytes()
+    assert written == json.dumps(summary.recorded, separators=(",", ":"), allow_nan=False).encode()
+    assert {sid: json.loads(text) for sid, text in summary.scene_json.items()} == \
+        json.loads(json.dumps(summary.recorded["scenes"]))
+    assert set(summary.scene_json) == {s.id for s in EXAMPLES} and len(summary.results) == 3 * len(EXAMPLES)

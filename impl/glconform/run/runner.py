@@ -202,20 +202,26 @@ class RunWriter:
             result.images["categories"] = str(folder / "categories.png")
 
     def finish(self, run_id: str, backends: list[OpenedBackend], results: list[SceneResult],
-               scenes: dict[str, Scene]) -> Path:
+               scenes: dict[str, Scene], encoded: tuple[dict, dict] | None = None) -> Path:
         """Write results.json; what it holds stays in self.recorded and each scene's JSON text in self.scene_json
-        (for the report of the run that wrote it: the scenes are most of the file, encoded once)."""
+        (for the report of the run that wrote it: the scenes are most of the file, encoded once). encoded:
+        encoded_scenes(scenes), when the caller made it already."""
         data = {"run_id": run_id, "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
                 "backends": [b.info.to_dict() if b.info else {"name": b.name, "kind": "unavailable",
                                                                "notes": b.error} for b in backends],
                 "results": [r.to_dict() for r in results]}
-        dicts = {sid: scene_to_dict(s) for sid, s in scenes.items()}
-        self.scene_json = {sid: _json(d) for sid, d in dicts.items()}
+        dicts, self.scene_json = encoded if encoded is not None else encoded_scenes(scenes)
         # json.dumps(data | {"scenes": dicts}), put together from the scenes' texts
         text = _json(data)[:-1] + ',"scenes":{' + ",".join(f"{_json(sid)}:{t}" for sid, t in self.scene_json.items()) \
             + "}}"
         self.recorded = {**data, "scenes": dicts}
         return atomic_write_text(self.run_dir / "results.json", text)
+
+
+def encoded_scenes(scenes: dict[str, Scene]) -> tuple[dict, dict]:
+    """(scene id -> its dict, scene id -> its JSON text) as results.json records them."""
+    dicts = {sid: scene_to_dict(s) for sid, s in scenes.items()}
+    return dicts, {sid: _json(d) for sid, d in dicts.items()}
 
 
 def _json(value) -> str:
@@ -473,6 +479,8 @@ def run_suite(scenes: list[Scene], backend_names: list[str], run_dir: Path, refe
     todo = {n: [i for i, s in enumerate(scenes) if s.id not in before.done(n)] for n in backend_names}
     todo = {n: idx for n, idx in todo.items() if idx or n not in before.backends}
 
+    encoded: list[tuple[dict, dict]] = []  # encoded_scenes, made while a worker has nothing left to do
+
     def task(name: str, idx: list[int]) -> tuple:
         return (name, [scenes[i] for i in idx], [hashes[i] for i in idx], run_dir, references, expectations_dir,
                 tolerance_overrides, timeout)
@@ -485,7 +493,11 @@ def run_suite(scenes: list[Scene], backend_names: list[str], run_dir: Path, refe
                 _run_backend(*task(name, idx), progress=progress)
         else:
             lost = LostWorker(scenes, hashes, run_dir, expectations_dir, progress, task)
-            run_parallel(_run_backend, {n: task(n, idx) for n, idx in todo.items()}, jobs, progress, lost, started)
+
+            def meanwhile() -> None:  # a CPU no task is left for: encode the scenes results.json will hold
+                encoded.append(encoded_scenes({s.id: s for s in scenes}))
+            run_parallel(_run_backend, {n: task(n, idx) for n, idx in todo.items()}, jobs, progress, lost, started,
+                         meanwhile)
     except KeyboardInterrupt:
         previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the summary short
         try:
@@ -494,7 +506,7 @@ def run_suite(scenes: list[Scene], backend_names: list[str], run_dir: Path, refe
         finally:
             signal.signal(signal.SIGINT, previous)
         raise RunInterrupted(summary) from None
-    summary = _summarize_log(scenes, backend_names, run_dir, expectations_dir)
+    summary = _summarize_log(scenes, backend_names, run_dir, expectations_dir, encoded[0] if encoded else None)
     RunSettings.set_state(run_dir, COMPLETE)
     return summary
 
@@ -507,7 +519,7 @@ def start_run_workers(jobs: int, backends: int) -> StartedWorkers | None:
 
 
 def _summarize_log(scenes: list[Scene], backend_names: list[str], run_dir: Path,
-                   expectations_dir: Path | None) -> RunSummary:
+                   expectations_dir: Path | None, encoded: tuple[dict, dict] | None = None) -> RunSummary:
     """results.json and the summary from results.jsonl: per backend spec, its results in scene order (a scene
     logged twice, by a resumed or restarted worker, counts once: the last record)."""
     logged = ResultLog(run_dir).read()
@@ -532,7 +544,7 @@ def _summarize_log(scenes: list[Scene], backend_names: list[str], run_dir: Path,
                 r.backend = spec
     results = [r for n in backend_names for r in per_spec[n]]
     writer = RunWriter(run_dir)
-    writer.finish(run_dir.name, backends, results, {s.id: s for s in scenes})
+    writer.finish(run_dir.name, backends, results, {s.id: s for s in scenes}, encoded)
     return RunSummary(run_dir, results, backends, summarize(results), writer.recorded, writer.scene_json)
 
 

@@ -86,11 +86,13 @@ def _start_worker(target: Callable) -> "_Worker":
 
 
 def run_parallel(target: Callable, tasks: dict[str, tuple], jobs: int, progress: Callable[[str], None] | None,
-                 lost: Callable[[str, str], tuple | None], started: StartedWorkers | None = None) -> None:
+                 lost: Callable[[str, str], tuple | None], started: StartedWorkers | None = None,
+                 meanwhile: Callable[[], None] | None = None) -> None:
     """Run target(*tasks[spec], progress=...) for every spec in up to `jobs` worker processes, each taking the next
     task when it finishes one. When a worker dies, call lost(spec in flight, why) and, if it returns new arguments,
     queue the spec again with them; the worker is replaced and the other workers go on. started: workers already
-    started for `target`, used first."""
+    started for `target`, used first. meanwhile: called once, here, when a worker has no task left to take while
+    another still works (the caller's own work for after the tasks, done on the CPU that would idle)."""
     pending = deque(tasks.items())
     workers: list[_Worker] = started.take(target) if started is not None else []
     _stop_workers(workers[max(jobs, 1):])
@@ -103,6 +105,10 @@ def run_parallel(target: Callable, tasks: dict[str, tuple], jobs: int, progress:
                 if w.spec is None and pending and w.proc.is_alive():
                     w.spec, args = pending.popleft()
                     _send(w, (w.spec, args))
+            if meanwhile is not None and not pending and any(w.spec is None for w in workers) \
+                    and any(w.spec is not None for w in workers):
+                meanwhile, call = None, meanwhile
+                call()
             for conn in mp_connection.wait([w.conn for w in workers], POLL_S):
                 _receive(next(w for w in workers if w.conn is conn), progress)
             for w in [w for w in workers if not w.proc.is_alive()]:
