@@ -159,3 +159,19 @@ def test_the_run_judges_lighting_per_vertex():
     good = ReferenceBackend()
     result = evaluate(SPECULAR, OpenedBackend("reference", good, good.describe()), None, None)
     assert result.verdict == PASS and result.message.startswith("pass: lighting equation: ok")
+
+
+def test_close_pairs_are_every_pair_the_full_distance_matrix_finds():
+    """The probe's batching measures only points of neighbouring cells: the same pairs, in the same order, as
+    the dense matrix of every distance, ties at exactly APART_PX and points on cell borders included."""
+    from glconform.run.lighting_probe import APART_PX, _close_pairs
+    rng = np.random.default_rng(3)
+    for trial in range(60):
+        points = rng.uniform(-30, rng.choice([5.0, 60.0, 600.0]), (int(rng.integers(0, 300)), 2))
+        if trial % 2:
+            points = np.round(points / 4) * 4  # multiples of 4: exact distances of 20 and points on cell borders
+        dx = points[:, None, 0] - points[None, :, 0]
+        dy = points[:, None, 1] - points[None, :, 1]
+        want = np.nonzero(np.tril(np.sqrt(dx * dx + dy * dy) < APART_PX, -1))
+        got = _close_pairs(points)
+        assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])

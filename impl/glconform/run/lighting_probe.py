@@ -45,12 +45,41 @@ def _window(scene: Scene, size: tuple[int, int], eye: np.ndarray) -> tuple[np.nd
     return win, clip
 
 
+def _close_pairs(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(i, j) for every pair of points with j < i closer than APART_PX, sorted by i: the points are binned into
+    cells APART_PX wide, so only those of the same or a neighbouring cell are measured (the cost follows the close
+    pairs, not the square of the points)."""
+    cell = np.floor(points / APART_PX).astype(np.int64)
+    cell -= cell.min(axis=0, initial=0)
+    rows = int(cell[:, 1].max(initial=0)) + 3  # a column of cells per x, with room for the neighbours' keys
+    key = (cell[:, 0] + 1) * rows + cell[:, 1] + 1
+    order = np.argsort(key, kind="stable")
+    ordered = key[order]
+    pairs_i, pairs_j = [], []
+    for dx in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            want = key + dx * rows + dy
+            lo, hi = np.searchsorted(ordered, want, "left"), np.searchsorted(ordered, want, "right")
+            count = hi - lo
+            i = np.repeat(np.arange(len(points)), count)
+            j = order[np.repeat(lo, count) + np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)]
+            pairs_i.append(i)
+            pairs_j.append(j)
+    i, j = np.concatenate(pairs_i), np.concatenate(pairs_j)
+    keep = j < i
+    i, j = i[keep], j[keep]
+    d0 = points[i, 0] - points[j, 0]  # as points[:, None] - points[None, :] would give element (i, j)
+    d1 = points[i, 1] - points[j, 1]
+    close = np.sqrt(d0 * d0 + d1 * d1) < APART_PX
+    i, j = i[close], j[close]
+    by = np.lexsort((j, i))
+    return i[by], j[by]
+
+
 def _batches(points: np.ndarray) -> np.ndarray:
     """A render index per point such that points of one render are APART_PX apart (greedy colouring; the loop runs
     over vertices, a few hundred, never over pixels)."""
-    dx = points[:, None, 0] - points[None, :, 0]
-    dy = points[:, None, 1] - points[None, :, 1]
-    earlier, neighbour = np.nonzero(np.tril(np.sqrt(dx * dx + dy * dy) < APART_PX, -1))  # by point, then neighbour
+    earlier, neighbour = _close_pairs(points)
     start = np.searchsorted(earlier, np.arange(len(points) + 1))
     batch = np.zeros(len(points), np.int64)  # a point with no earlier close neighbour takes the first render
     for i in np.flatnonzero(start[1:] > start[:-1]).tolist():
