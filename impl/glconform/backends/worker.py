@@ -17,9 +17,10 @@ parent (SharedBlocks), holds the image first and the scene's vertex data after i
 float64 arrays (made once per Draw: backends.packed, no per-vertex Python) into the block and pipes the rest of the
 scene with the arrays' places; the renderer reads them as views of the block (no copy) and writes the image straight
 into its region, so only the image's size crosses the pipe back, and the caller gets the image as a view of the
-block: the pixels are never copied. The block goes back to the parent's pool when the image does. A renderer in the worker therefore sees each draw's positions,
-colors and normals as read-only (N, 4), (N, 4) and (N, 3) float64 arrays (colors and normals may be None;
-backends.packed.draw_arrays reads both kinds of draw), valid while it renders, the rest of the Scene unchanged.
+block: the pixels are never copied. The block goes back to the parent's pool when the image does. A renderer in the
+worker therefore sees each draw's positions, colors and normals as read-only (N, 4), (N, 4) and (N, 3) float64
+arrays (colors and normals may be None; backends.packed.draw_arrays reads both kinds of draw), valid while it
+renders, the rest of the Scene unchanged.
 """
 
 from __future__ import annotations
@@ -141,8 +142,8 @@ class SharedBlocks:
             self._forget(min(self._free, key=lambda b: b.size)).close()
 
     def _returned(self, block: shared_memory.SharedMemory) -> None:
-        # called while the image is being freed, before it lets go of the block's buffer: the block can be reused
-        # now but unmapped only later (BufferError)
+        # called while the image is being freed, before it lets go of the block's memory: the block can be drawn
+        # into again from now on, but unmapped only once the image is gone (_close_unmapped)
         self._lent -= 1
         if self._closed:
             _UNMAPPED.append(block)

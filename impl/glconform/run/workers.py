@@ -68,7 +68,7 @@ class StartedWorkers:
         self.target = target
         self.workers = [_start_worker(target) for _ in range(count)]
 
-    def take(self, target: Callable) -> list["_Worker"]:
+    def take(self, target: Callable) -> list[_Worker]:
         taken, self.workers = (self.workers, []) if target is self.target else ([], self.workers)
         return taken
 
@@ -77,9 +77,10 @@ class StartedWorkers:
         self.workers = []
 
 
-def _start_worker(target: Callable) -> "_Worker":
-    conn, child_conn = mp.get_context("spawn").Pipe(duplex=True)
-    proc = mp.get_context("spawn").Process(target=_child, args=(target, child_conn), name="glconform-run-worker")
+def _start_worker(target: Callable) -> _Worker:
+    ctx = mp.get_context("spawn")
+    conn, child_conn = ctx.Pipe(duplex=True)
+    proc = ctx.Process(target=_child, args=(target, child_conn), name="glconform-run-worker")
     _start_ignoring_sigint(proc)
     child_conn.close()  # the worker holds the only other end: its death reads as end of file
     return _Worker(proc, conn)
@@ -134,7 +135,7 @@ def run_parallel(target: Callable, tasks: dict[str, tuple], jobs: int, progress:
         _stop_workers(workers)
 
 
-def _stop_workers(workers: list["_Worker"]) -> None:
+def _stop_workers(workers: list[_Worker]) -> None:
     for w in workers:
         _send(w, None)
     for w in workers:
