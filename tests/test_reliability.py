@@ -347,6 +347,32 @@ def test_a_line_cut_short_by_a_kill_is_skipped_on_reading(tmp_path):
     assert ResultLog(tmp_path).read().results == {}
 
 
+def test_a_log_read_again_parses_only_what_was_appended_and_equals_one_whole_read(tmp_path):
+    """A run reads its log while its last worker is busy, then the rest; a line being written at the first read
+    (no newline yet) is read whole the second time."""
+    from glconform.run.result import SceneResult
+    log = ResultLog(tmp_path)
+    log.opened("dda", "dda", None, "", "top-left")
+    log.started("dda", "lines/a")
+    log.result("dda", SceneResult(scene_id="lines/a", scene_hash="h", family="lines", backend="dda", verdict="pass",
+                                  message="pass: identical"))
+    text = '{"spec":"dda","result":{"scene_id":"lines/b","scene_hash":"h","family":"lines","backend":"dda",' \
+           '"verdict":"fail","message":"fail: x"}}\n'
+    with open(tmp_path / RESULTS_LOG, "a") as f:
+        f.write(text[:40])  # half written
+    early = log.read()
+    assert [r.scene_id for r in early.results["dda"]] == ["lines/a"] and early.started == {"dda": "lines/a"}
+    with open(tmp_path / RESULTS_LOG, "a") as f:
+        f.write(text[40:])
+    log.started("dda", "lines/c")
+    later = log.read(early)
+    whole = log.read()
+    assert [r.scene_id for r in later.results["dda"]] == [r.scene_id for r in whole.results["dda"]] == \
+        ["lines/a", "lines/b"]
+    assert later.started == whole.started == {"dda": "lines/c"} and later.backends == whole.backends
+    assert later.read_to == whole.read_to == (tmp_path / RESULTS_LOG).stat().st_size
+
+
 # -------------------------------------------------------------------------------------- 5. bounded memory
 
 

@@ -32,7 +32,7 @@ from .convention import (LineInterpolation, SubpixelPrecision, describe_reading,
                          detect_reading, detect_subpixel, judged_bits, line_tolerance, probe_scene, tie_rule_of)
 from .lighting_probe import judge_lighting
 from .selection import EXAMPLES, SelectionError, check_family_names, known_families
-from .store import COMPLETE, INTERRUPTED, ResultLog, RunSettings, new_run_id as store_new_run_id
+from .store import COMPLETE, INTERRUPTED, LoggedRun, ResultLog, RunSettings, new_run_id as store_new_run_id
 from .workers import LostWorker, StartedWorkers, run_parallel
 from .expectations import NEW_FAILURE, Expectations, load_expectations
 from ..objectmemo import BoundedMemo
@@ -480,6 +480,7 @@ def run_suite(scenes: list[Scene], backend_names: list[str], run_dir: Path, refe
     todo = {n: idx for n, idx in todo.items() if idx or n not in before.backends}
 
     encoded: list[tuple[dict, dict]] = []  # encoded_scenes, made while a worker has nothing left to do
+    logged: list[LoggedRun] = []  # and the log read so far
 
     def task(name: str, idx: list[int]) -> tuple:
         return (name, [scenes[i] for i in idx], [hashes[i] for i in idx], run_dir, references, expectations_dir,
@@ -494,8 +495,9 @@ def run_suite(scenes: list[Scene], backend_names: list[str], run_dir: Path, refe
         else:
             lost = LostWorker(scenes, hashes, run_dir, expectations_dir, progress, task)
 
-            def meanwhile() -> None:  # a CPU no task is left for: encode the scenes results.json will hold
+            def meanwhile() -> None:  # a CPU no task is left for: what results.json needs that is known now
                 encoded.append(encoded_scenes({s.id: s for s in scenes}))
+                logged.append(ResultLog(run_dir).read())
             run_parallel(_run_backend, {n: task(n, idx) for n, idx in todo.items()}, jobs, progress, lost, started,
                          meanwhile)
     except KeyboardInterrupt:
@@ -506,7 +508,8 @@ def run_suite(scenes: list[Scene], backend_names: list[str], run_dir: Path, refe
         finally:
             signal.signal(signal.SIGINT, previous)
         raise RunInterrupted(summary) from None
-    summary = _summarize_log(scenes, backend_names, run_dir, expectations_dir, encoded[0] if encoded else None)
+    summary = _summarize_log(scenes, backend_names, run_dir, expectations_dir, encoded[0] if encoded else None,
+                             logged[0] if logged else None)
     RunSettings.set_state(run_dir, COMPLETE)
     return summary
 
@@ -519,10 +522,12 @@ def start_run_workers(jobs: int, backends: int) -> StartedWorkers | None:
 
 
 def _summarize_log(scenes: list[Scene], backend_names: list[str], run_dir: Path,
-                   expectations_dir: Path | None, encoded: tuple[dict, dict] | None = None) -> RunSummary:
+                   expectations_dir: Path | None, encoded: tuple[dict, dict] | None = None,
+                   logged: LoggedRun | None = None) -> RunSummary:
     """results.json and the summary from results.jsonl: per backend spec, its results in scene order (a scene
-    logged twice, by a resumed or restarted worker, counts once: the last record)."""
-    logged = ResultLog(run_dir).read()
+    logged twice, by a resumed or restarted worker, counts once: the last record). encoded: encoded_scenes(scenes)
+    and logged: the log read so far, where the caller made them already."""
+    logged = ResultLog(run_dir).read(logged)  # `logged`: read earlier, so only the lines since are parsed
     order = {s.id: i for i, s in enumerate(scenes)}
     backends, per_spec = [], {}
     for spec in backend_names:

@@ -119,6 +119,7 @@ class LoggedRun:
     backends: dict[str, dict] = field(default_factory=dict)
     results: dict[str, list[SceneResult]] = field(default_factory=dict)
     started: dict[str, str] = field(default_factory=dict)  # spec -> the scene id it last started
+    read_to: int = 0  # the bytes of the file read so far (whole lines): ResultLog.read(logged) goes on from there
 
     def done(self, spec: str) -> set[str]:
         return {r.scene_id for r in self.results.get(spec, [])}
@@ -155,11 +156,19 @@ class ResultLog:
         """The scene a backend is about to be checked on (results are logged a few at a time, after it)."""
         self.append({"spec": spec, "started": scene_id})
 
-    def read(self) -> LoggedRun:
-        logged = LoggedRun()
-        if not self.path.is_file():
+    def read(self, logged: LoggedRun | None = None) -> LoggedRun:
+        """The log's records; with `logged` (an earlier read of this log, updated and returned), only those
+        appended since are parsed."""
+        logged = LoggedRun() if logged is None else logged
+        try:
+            with open(self.path, "rb") as f:
+                f.seek(logged.read_to)
+                data = f.read()
+        except FileNotFoundError:
             return logged
-        for line in self.path.read_bytes().split(b"\n"):
+        whole = data.rfind(b"\n") + 1  # a line being written goes to the next read (a kill's cut line never ends)
+        logged.read_to += whole
+        for line in data[:whole].split(b"\n"):
             try:
                 item = json.loads(line)
                 spec = item["spec"]
