@@ -180,21 +180,32 @@ def _run_and_report(args, settings, run_dir, started) -> int:
     done = sum(len(v) for v in ResultLog(run_dir).read().results.values()) if args.resume else 0
     progress = Progress(len(scenes) * len(names) - done)
     by_id = {s.id: s for s in scenes}
+    part_workers = []  # the report's processes, started while the run's last worker finishes
+
+    def start_report_workers() -> None:
+        from .report import start_part_workers
+        part_workers.append(start_part_workers(args.jobs))
     try:
-        summary = run_suite(scenes, names, run_dir, references, Path(settings.expectations),
-                            settings.tolerance, progress.step, jobs=args.jobs, timeout=settings.timeout,
-                            resume=bool(args.resume), started=started)
-    except RunInterrupted as e:
+        try:
+            summary = run_suite(scenes, names, run_dir, references, Path(settings.expectations),
+                                settings.tolerance, progress.step, jobs=args.jobs, timeout=settings.timeout,
+                                resume=bool(args.resume), started=started, meanwhile=start_report_workers)
+        except RunInterrupted as e:
+            from .report import build_report
+            index = build_report(run_dir, scenes=by_id)
+            print(("\n" if progress.tty else "") +
+                  f"glconform: interrupted: {len(e.summary.results)} of {len(scenes) * len(names)} results kept "
+                  f"in {run_dir} (report {index}); finish it with: glconform run --resume {run_dir}",
+                  file=sys.stderr)
+            return 130
         from .report import build_report
-        index = build_report(run_dir, scenes=by_id)
-        print(("\n" if progress.tty else "") +
-              f"glconform: interrupted: {len(e.summary.results)} of {len(scenes) * len(names)} results kept in "
-              f"{run_dir} (report {index}); finish it with: glconform run --resume {run_dir}", file=sys.stderr)
-        return 130
-    from .report import build_report
-    # the scenes and the record results.json was just written from
-    index = build_report(run_dir, scenes=by_id, jobs=args.jobs, recorded=summary.recorded,
-                         scene_json=summary.scene_json)
+        # the scenes and the record results.json was just written from
+        index = build_report(run_dir, scenes=by_id, jobs=args.jobs, recorded=summary.recorded,
+                             scene_json=summary.scene_json, part_workers=part_workers[0] if part_workers else None)
+    finally:
+        for pool in part_workers:
+            if pool is not None:
+                pool.shutdown()
     lines = [f"shard {shard}: {len(scenes)} scene(s); merge the shards with: glconform merge OUT RUN..."] \
         if shard is not None else []
     lines.append("references: " + (f"golden images from {references}" if references else "rendered live"))

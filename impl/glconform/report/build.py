@@ -330,7 +330,8 @@ class ReportPlace:
 
 
 def build_report(run_dir: Path, out_dir: Path | None = None, scenes: dict | None = None,
-                 jobs: int = 1, recorded: dict | None = None, scene_json: dict[str, str] | None = None) -> Path:
+                 jobs: int = 1, recorded: dict | None = None, scene_json: dict[str, str] | None = None,
+                 part_workers=None) -> Path:
     """Build the HTML report of a run (a directory holding results.json, or that file); returns index.html.
     The report goes into the run directory unless out_dir is given. scenes: the Scene objects the run's
     results.json recorded, by id, when the caller has them (the run that just wrote it): they spare parsing the
@@ -339,7 +340,8 @@ def build_report(run_dir: Path, out_dir: Path | None = None, scenes: dict | None
     `if __name__ == "__main__":` guard of Python's spawned processes); the files are the same either way.
     recorded: the content of the run's results.json, when the caller has just written it (run.RunSummary.recorded),
     which spares reading it back (tens of MB for a default run); scene_json: its scenes' JSON texts by id as
-    results.json holds them (run.RunSummary.scene_json), written as they are instead of encoded again."""
+    results.json holds them (run.RunSummary.scene_json), written as they are instead of encoded again.
+    part_workers: start_part_workers(jobs), started by the caller ahead of time (it shuts them down)."""
     run = load_run(run_dir) if recorded is None else run_from_record(results_path(run_dir), recorded)
     out_dir = Path(out_dir) if out_dir is not None else run.run_dir
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -347,7 +349,7 @@ def build_report(run_dir: Path, out_dir: Path | None = None, scenes: dict | None
     parts = scene_parts(run, jobs)
     # a failure or Ctrl-C discards the batch: the previous report stays; the pool's processes start (import) while
     # this one writes the scenes
-    with AtomicBatch() as batch, _part_pool(jobs - 1 if len(parts) > 1 else 0) as pool:
+    with AtomicBatch() as batch, _part_pool(jobs - 1 if len(parts) > 1 else 0, part_workers) as pool:
         _copy_static(files / "static", batch)
         place = ReportPlace(out_dir, files, _write_scenes(run, out_dir, files, batch, scene_json or {}),
                             {sid: k for k, sid in enumerate(sorted(run.scenes))}, detail_files(run))
@@ -356,20 +358,32 @@ def build_report(run_dir: Path, out_dir: Path | None = None, scenes: dict | None
     return out_dir / "index.html"
 
 
-@contextlib.contextmanager
-def _part_pool(workers: int):
-    """`workers` processes for _write_part (spawned: this process may hold GL or thread state that a fork would
-    copy), started at once; None when there are none to start."""
-    if workers < 1:
-        yield None
-        return
+def start_part_workers(jobs: int):
+    """The processes build_report(jobs=jobs) makes its parts with (jobs - 1 of them; None for fewer than 2 jobs),
+    started now (spawned: this process may hold GL or thread state that a fork would copy). The caller shuts
+    them down (shutdown())."""
+    if jobs < 2:
+        return None
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
-    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-        for _ in range(workers):
-            with contextlib.suppress(Exception):  # a pool that cannot start: the parts are made here
-                pool.submit(_started)
-        yield pool
+    pool = ProcessPoolExecutor(jobs - 1, mp_context=multiprocessing.get_context("spawn"))
+    for _ in range(jobs - 1):
+        with contextlib.suppress(Exception):  # a pool that cannot start: the parts are made here
+            pool.submit(_started)
+    return pool
+
+
+@contextlib.contextmanager
+def _part_pool(workers: int, given=None):
+    """`given` (start_part_workers'), else `workers` processes for _write_part started at once and shut down
+    after; None when there are none to use."""
+    if workers < 1:
+        yield None
+    elif given is not None:
+        yield given
+    else:
+        with start_part_workers(workers + 1) as pool:
+            yield pool
 
 
 def _started() -> None:

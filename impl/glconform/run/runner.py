@@ -459,15 +459,16 @@ class RunInterrupted(KeyboardInterrupt):
 def run_suite(scenes: list[Scene], backend_names: list[str], run_dir: Path, references: Path | None = None,
               expectations_dir: Path | None = None, tolerance_overrides: dict | None = None,
               progress: Callable[[str], None] | None = None, jobs: int = 1,
-              timeout: float | None = None, resume: bool = False, started: StartedWorkers | None = None
-              ) -> RunSummary:
+              timeout: float | None = None, resume: bool = False, started: StartedWorkers | None = None,
+              meanwhile: Callable[[], None] | None = None) -> RunSummary:
     """Run every scene on every backend; write images, results.jsonl (as results arrive) and results.json.
 
     With jobs > 1, backends run side by side in spawned worker processes (one process per backend), so the
     comparator's work on one backend overlaps the rendering of another. With resume, the (scene, backend) pairs
     already in run_dir's results.jsonl are kept and not run again. Ctrl-C raises RunInterrupted after writing
     results.json from what was finished. started: worker processes start_run_workers started, which the run uses
-    (or stops, when it runs in this process)."""
+    (or stops, when it runs in this process). meanwhile: the caller's work for after the run, called once while a
+    worker has no task left and another still works (never, when the run is not parallel)."""
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     check_unique_ids(scenes)
@@ -495,11 +496,13 @@ def run_suite(scenes: list[Scene], backend_names: list[str], run_dir: Path, refe
         else:
             lost = LostWorker(scenes, hashes, run_dir, expectations_dir, progress, task)
 
-            def meanwhile() -> None:  # a CPU no task is left for: what results.json needs that is known now
+            def while_idle() -> None:  # a CPU no task is left for: what results.json needs that is known now
                 encoded.append(encoded_scenes({s.id: s for s in scenes}))
                 logged.append(ResultLog(run_dir).read())
+                if meanwhile is not None:
+                    meanwhile()
             run_parallel(_run_backend, {n: task(n, idx) for n, idx in todo.items()}, jobs, progress, lost, started,
-                         meanwhile)
+                         while_idle)
     except KeyboardInterrupt:
         previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the summary short
         try:
