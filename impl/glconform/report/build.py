@@ -366,10 +366,12 @@ def start_part_workers(jobs: int):
         return None
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
+    from ..run.workers import sigint_ignored
     pool = ProcessPoolExecutor(jobs - 1, mp_context=multiprocessing.get_context("spawn"))
-    for _ in range(jobs - 1):
-        with contextlib.suppress(Exception):  # a pool that cannot start: the parts are made here
-            pool.submit(_started)
+    with sigint_ignored():  # a Ctrl-C is this process's to handle (it shuts the pool down)
+        for _ in range(jobs - 1):
+            with contextlib.suppress(Exception):  # a pool that cannot start: the parts are made here
+                pool.submit(_started)
     return pool
 
 

@@ -8,6 +8,7 @@ Ctrl-C reaches the parent, which stops them and keeps what they had written.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
 import multiprocessing.connection as mp_connection
 import signal
@@ -149,18 +150,24 @@ def _stop_workers(workers: list[_Worker]) -> None:
         w.conn.close()
 
 
-def _start_ignoring_sigint(proc: mp.Process) -> None:
-    """Start the worker with SIGINT ignored from its first instruction (a spawned interpreter keeps an ignored
-    SIGINT), so a Ctrl-C while it is still importing is the parent's alone, never a traceback of its own (a Ctrl-C
-    within the milliseconds of the start itself is ignored)."""
+@contextlib.contextmanager
+def sigint_ignored():
+    """SIGINT ignored in this process meanwhile (from the main thread; elsewhere nothing changes): a process
+    spawned meanwhile ignores it from its first instruction (a spawned interpreter keeps an ignored SIGINT), so a
+    Ctrl-C is the parent's alone, never a traceback of the child's (one within the start itself is ignored)."""
     if threading.current_thread() is not threading.main_thread():
-        proc.start()
+        yield
         return
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
-        proc.start()
+        yield
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+def _start_ignoring_sigint(proc: mp.Process) -> None:
+    with sigint_ignored():
+        proc.start()
 
 
 def _send(w: _Worker, message) -> None:
