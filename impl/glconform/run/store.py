@@ -164,7 +164,7 @@ class ResultLog:
             with open(self.path, "rb") as f:
                 f.seek(logged.read_to)
                 data = f.read()
-        except FileNotFoundError:
+        except (FileNotFoundError, NotADirectoryError, IsADirectoryError):  # no log (yet): nothing logged
             return logged
         whole = data.rfind(b"\n") + 1  # a line being written goes to the next read (a kill's cut line never ends)
         logged.read_to += whole
