@@ -154,6 +154,13 @@ def test_an_image_is_a_view_of_its_block_which_the_next_render_reuses_once_the_i
         other = backend.render(scene.replace(draws=(Draw("lines", ((0.5, 0.5), (60.0, 30.0))),)))
         assert np.array_equal(kept, want[::2, 1:]) and not np.array_equal(other, want)
         assert backend._blocks.made == 2
+        backend.close()
+        assert np.array_equal(kept, want[::2, 1:])  # an image lent before close() is still whole
+        for _ in range(3):  # a render after close() starts a new worker, with blocks of its own
+            again = backend.render(scene)
+            assert not again.flags.owndata and np.array_equal(again, want)
+            del again
+        assert backend._blocks.made == 1 and backend.restarts == 1
     finally:
         backend.close()
 

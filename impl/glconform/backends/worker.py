@@ -252,7 +252,8 @@ class WorkerBackend:
             except (BrokenPipeError, OSError):
                 pass
         self._kill()
-        self._blocks.close()
+        self._blocks.close()  # images still lent keep their blocks until they go
+        self._blocks = SharedBlocks()  # a render after close() starts a new worker and a new pool
         if self._stderr_path is not None:
             try:
                 os.unlink(self._stderr_path)
