@@ -182,8 +182,8 @@ def report(quick: bool = False, repeat: int = 3, env: dict | None = None) -> Non
         print(f"  ({load()})", flush=True)
     print("(wall: best worker render against the best in-process render of the same renderer; CPU: the same for CPU\n"
           " time, this process and the worker, all threads; transport: a worker render's wall time minus the\n"
-          " renderer's own time inside the worker (pipe, shared-memory copies, pickling the scene without its\n"
-          " vertices); pack once: making a new scene's float64 vertex arrays, paid once per scene whichever\n"
+          " renderer's own time inside the worker (pipe, the vertices' copy into the shared block, pickling the\n"
+          " scene without them; the image comes back as a view of the block); pack once: making a new scene's float64 vertex arrays, paid once per scene whichever\n"
           " backends render it, in-process or not; faults: median minor page faults per scene, this process for\n"
           " in-process, this process and the worker through it: fresh pages the allocators map and zero, which the\n"
           " worker avoids by keeping freed heap memory, backends.worker.keep_heap_memory)")
