@@ -134,23 +134,28 @@ class SharedBlocks:
 
     def give_back(self, block: shared_memory.SharedMemory) -> None:
         """A block nothing refers to any more: free for the next render."""
-        if self._closed:
-            self._forget(block).close()
-            return
-        self._free.append(block)
-        if len(self._free) > FREE_BLOCKS_MAX:
-            self._forget(min(self._free, key=lambda b: b.size)).close()
+        self._release(block, unmap_now=True)
 
     def _returned(self, block: shared_memory.SharedMemory) -> None:
         # called while the image is being freed, before it lets go of the block's memory: the block can be drawn
         # into again from now on, but unmapped only once the image is gone (_close_unmapped)
         self._lent -= 1
-        if self._closed:
-            _UNMAPPED.append(block)
-            return
-        self._free.append(block)
-        if len(self._free) > FREE_BLOCKS_MAX:
-            _UNMAPPED.append(self._forget(min(self._free, key=lambda b: b.size)))
+        self._release(block, unmap_now=False)
+
+    def _release(self, block: shared_memory.SharedMemory, unmap_now: bool) -> None:
+        """Free `block`; the block a closed pool or one free too many retires is unmapped now or, where an image
+        may still be going, by _close_unmapped later."""
+        retired = block if self._closed else None
+        if retired is None:
+            self._free.append(block)
+            if len(self._free) > FREE_BLOCKS_MAX:
+                retired = min(self._free, key=lambda b: b.size)
+        if retired is not None:
+            self._forget(retired)
+            if unmap_now:
+                retired.close()
+            else:
+                _UNMAPPED.append(retired)
 
     def _forget(self, block: shared_memory.SharedMemory) -> shared_memory.SharedMemory:
         """Take the block out of the pool and remove its name (its memory stays until it is closed)."""
