@@ -349,7 +349,7 @@ def build_report(run_dir: Path, out_dir: Path | None = None, scenes: dict | None
     parts = scene_parts(run, jobs)
     # a failure or Ctrl-C discards the batch: the previous report stays; the pool's processes start (import) while
     # this one writes the scenes
-    with AtomicBatch() as batch, _part_pool(jobs - 1 if len(parts) > 1 else 0, part_workers) as pool:
+    with AtomicBatch() as batch, _part_pool(jobs if len(parts) > 1 else 1, part_workers) as pool:
         _copy_static(files / "static", batch)
         place = ReportPlace(out_dir, files, _write_scenes(run, out_dir, files, batch, scene_json or {}),
                             {sid: k for k, sid in enumerate(sorted(run.scenes))}, detail_files(run))
@@ -376,15 +376,14 @@ def start_part_workers(jobs: int):
 
 
 @contextlib.contextmanager
-def _part_pool(workers: int, given=None):
-    """`given` (start_part_workers'), else `workers` processes for _write_part started at once and shut down
-    after; None when there are none to use."""
-    if workers < 1:
+def _part_pool(jobs: int, given=None):
+    """`given` (start_part_workers'), else start_part_workers(jobs), shut down after; None for fewer than 2 jobs."""
+    if jobs < 2:
         yield None
     elif given is not None:
         yield given
     else:
-        with start_part_workers(workers + 1) as pool:
+        with start_part_workers(jobs) as pool:
             yield pool
 
 
