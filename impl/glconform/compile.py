@@ -1,4 +1,4 @@
-"""The numba kernels (reference.kernels, compare.kernels) compiled into numba's on-disk cache ahead of use.
+"""The numba kernels (reference.kernels, compare.kernels, compare.interpolation_kernels) compiled into numba's on-disk cache ahead of use.
 
 numba compiles a kernel on its first call in a process and keeps it in its cache (__pycache__ beside the module, or
 the user's cache directory where that is read-only); a process that finds the cache current loads the kernels in
@@ -10,17 +10,20 @@ from __future__ import annotations
 
 from .compare import compare
 from .reference import render
-from .scene import Draw, Scene
+from .scene import Draw, Light, Lighting, Scene
 
 
 def compile_kernels() -> None:
-    """Draw a small scene of lines and a triangle with the reference and compare it with a damaged copy of itself,
-    which takes every kernel's path once."""
+    """Draw small scenes of lines, a triangle and a lit triangle with the reference and compare each with a damaged
+    copy of itself, which takes every kernel's path once."""
     lines = Scene(id="compile-kernels/lines", width=16, height=16,
                   draws=(Draw("lines", ((-0.9, -0.8, 0), (0.9, 0.7, 0), (-0.7, 0.9, 0), (0.6, -0.9, 0))),))
     triangles = Scene(id="compile-kernels/triangles", width=16, height=16,
                       draws=(Draw("triangles", ((-1, -1, 0), (1, -1, 0), (0, 1, 0))),))
-    for scene in (lines, triangles):
+    lit = triangles.replace(id="compile-kernels/lit", lighting=Lighting(lights=(Light(index=0),)),
+                            draws=(Draw("triangles", ((-1, -1, 0), (1, -1, 0), (0, 1, 0)),
+                                        normals=((0, 0, 1),) * 3),))  # the lit tables are read-only arrays
+    for scene in (lines, triangles, lit):
         image = render(scene)
         damaged = image.copy()
         damaged[::3, ::2, 0] ^= 3

@@ -287,11 +287,14 @@ def _colour_table(colours: np.ndarray) -> np.ndarray:
     return np.concatenate([f, f, f, b, b, b], axis=-1)
 
 
-def _interpolate(prims: Primitives, table: np.ndarray, index: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """Perspective-correct interpolation (14.6.1 eq. 14.9) of a per-vertex table ((n, k, m)) at window weights."""
-    wv = weights * prims.inv_w[index]
-    wv = wv / wv.sum(axis=1, keepdims=True)
-    return np.einsum("nk,nkm->nm", wv, table[index])
+def _interpolate(prims: Primitives, table: np.ndarray, index: np.ndarray, weights: np.ndarray,
+                 columns: np.ndarray | None = None) -> np.ndarray:
+    """Perspective-correct interpolation (14.6.1 eq. 14.9) of a per-vertex table ((n, k, m)) at window weights,
+    at the given columns (default all)."""
+    from . import interpolation_kernels  # numba: imported on first use, not with the package
+    columns = np.arange(table.shape[-1]) if columns is None else np.asarray(columns, np.int64)
+    return interpolation_kernels.interpolate(prims.inv_w, table, np.asarray(index, np.int64),
+                                             np.asarray(weights, np.float64), columns)
 
 
 def _barycentric(v: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -327,6 +330,14 @@ def _side(front: np.ndarray, two_side: bool, values: np.ndarray) -> np.ndarray:
     return np.where(_shows_back(front, two_side)[:, None], values[:, 12:24], values[:, 0:12])
 
 
+def _interpolated_side(prims: Primitives, table: np.ndarray, index: np.ndarray, weights: np.ndarray,
+                       front: np.ndarray, two_side: bool) -> np.ndarray:
+    """_side of the interpolated 24-column table; one-sided, only the front columns are interpolated."""
+    if two_side:
+        return _side(front, two_side, _interpolate(prims, table, index, weights))
+    return _interpolate(prims, table, index, weights, np.arange(12))
+
+
 def _fragment_values(scene: Scene, prims: Primitives, table: np.ndarray, flat: np.ndarray, index: np.ndarray,
                      xy: np.ndarray, weights: np.ndarray, bits: int, lines: bool) -> _Fragments:
     two_side = scene.lighting is not None and scene.lighting.two_side
@@ -341,7 +352,7 @@ def _fragment_values(scene: Scene, prims: Primitives, table: np.ndarray, flat: n
         values = _side(front, two_side, _lit_table(scene.lighting, inputs, two_side, stage_normalize=True))
         gradient = _gradient(scene, prims, table, index, xy, weights, bits, lines, values[:, 8:12], inputs_stage=True)
     else:
-        values = _side(front, two_side, _interpolate(prims, table, index, weights))
+        values = _interpolated_side(prims, table, index, weights, front, two_side)
         gradient = _gradient(scene, prims, table, index, xy, weights, bits, lines, values[:, 8:12])
     depth = np.einsum("nk,nk->n", weights, prims.window[index, :, 2])
     return _Fragments(xy[:, 1] * scene.width + xy[:, 0], depth, prims.order[index], values[:, 0:4], values[:, 4:8],
@@ -352,8 +363,8 @@ def _gradient(scene, prims, table, index, xy, weights, bits, lines, nominal, inp
     """|grad c|_1 of the nominal interpolated colour at each fragment, in colour units per pixel."""
     two_side = scene.lighting is not None and scene.lighting.two_side
     front = prims.front[index]
-    v = prims.vertices[index].astype(np.float64) / float(1 << bits)
     if lines:
+        v = prims.vertices[index].astype(np.float64) / float(1 << bits)
         length = np.maximum(np.sqrt(((v[:, 1] - v[:, 0]) ** 2).sum(axis=1)), 1e-9)
         ends = [_side(front, two_side, table[index, k])[:, 8:12] for k in (0, 1)] if not inputs_stage else None
         if ends is None:  # per-fragment lighting on a line: the lit colour at both ends
@@ -362,17 +373,22 @@ def _gradient(scene, prims, table, index, xy, weights, bits, lines, nominal, inp
             ends = lit
         return 2.0 * np.abs(ends[1] - ends[0]) / length[:, None]
     total = np.zeros_like(nominal)
+    if not inputs_stage:  # the nominal colours only, in the compiled kernel
+        from . import interpolation_kernels  # numba: imported on first use, not with the package
+        nominal_table = np.ascontiguousarray(table[..., NOMINAL_COLUMNS])
+        back = _shows_back(front, two_side)
+        x, y = np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1])
+        for step in ((1.0, 0.0), (0.0, 1.0)):
+            interpolation_kernels.shifted_difference(prims.vertices, float(1 << bits), prims.inv_w, nominal_table,
+                                                     np.asarray(index, np.int64), x, y, back,
+                                                     np.ascontiguousarray(nominal), *step, total)
+        return total
+    v = prims.vertices[index].astype(np.float64) / float(1 << bits)
     centre = xy + 0.5
-    if not inputs_stage:
-        table = table[..., NOMINAL_COLUMNS]  # the gradient needs the nominal colours only
     for step in ((1.0, 0.0), (0.0, 1.0)):
         w = _barycentric(v, centre + np.asarray(step))
-        if inputs_stage:
-            shifted = _side(front, two_side, _lit_table(scene.lighting, _interpolate(prims, table, index, w),
-                                                        two_side, True))[:, 8:12]
-        else:
-            shifted = _interpolate(prims, table, index, w)
-            shifted = np.where(_shows_back(front, two_side)[:, None], shifted[:, 4:8], shifted[:, 0:4])
+        shifted = _side(front, two_side, _lit_table(scene.lighting, _interpolate(prims, table, index, w),
+                                                    two_side, True))[:, 8:12]
         total += np.abs(np.nan_to_num(shifted - nominal))
     return total
 

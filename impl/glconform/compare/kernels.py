@@ -176,3 +176,62 @@ def fits_near(seg, x, y, frag_seg, frag_x, frag_y, has_frag, ends, width, height
             if out[i]:
                 break
     return out
+
+
+@njit(cache=True)
+def tile_pairs(px, py, x0, x1, y0, y1, live, tile, tiles_x, tiles_y, p0, p1, radius, segments, any_only):
+    """The (query, box) pairs of proximity.box_pairs, in its order (queries in order, each one's boxes by index):
+    the live boxes [x0, x1] x [y0, y1] (pixel coordinates, inclusive) binned into tile x tile tiles, each query
+    pixel (px, py) testing its tile's. segments: box b is segment p0[b] -> p1[b] grown by radius, and a pair is
+    kept only where the pixel centre lies within radius of it (its distance returned, as near_points). any_only:
+    per query whether any pair was kept (near_any), the rest empty."""
+    n_tiles = tiles_x * tiles_y
+    start = np.zeros(n_tiles + 1, np.int64)
+    for b in live:
+        for ty in range(y0[b] // tile, y1[b] // tile + 1):
+            for tx in range(x0[b] // tile, x1[b] // tile + 1):
+                start[ty * tiles_x + tx + 1] += 1
+    for t in range(n_tiles):
+        start[t + 1] += start[t]
+    at = start[:-1].copy()
+    boxes = np.empty(start[n_tiles], np.int64)
+    for b in live:
+        for ty in range(y0[b] // tile, y1[b] // tile + 1):
+            for tx in range(x0[b] // tile, x1[b] // tile + 1):
+                t = ty * tiles_x + tx
+                boxes[at[t]] = b
+                at[t] += 1
+    n = len(px)
+    hit = np.zeros(n if any_only else 0, np.bool_)
+    bound = 0
+    if not any_only:  # pairs whose box holds the centre: room for every kept pair
+        for q in range(n):
+            t = (py[q] // tile) * tiles_x + px[q] // tile
+            for j in range(start[t], start[t + 1]):
+                b = boxes[j]
+                if x0[b] <= px[q] <= x1[b] and y0[b] <= py[q] <= y1[b]:
+                    bound += 1
+    rows = np.empty(bound, np.int64)
+    found = np.empty(bound, np.int64)
+    dist = np.empty(bound if segments else 0, np.float64)
+    k = 0
+    for q in range(n):
+        t = (py[q] // tile) * tiles_x + px[q] // tile
+        for j in range(start[t], start[t + 1]):
+            b = boxes[j]
+            if not (x0[b] <= px[q] <= x1[b] and y0[b] <= py[q] <= y1[b]):
+                continue
+            d = 0.0
+            if segments:
+                d = _distance(px[q] + 0.5, py[q] + 0.5, p0[b, 0], p0[b, 1], p1[b, 0], p1[b, 1])
+                if not d <= radius:
+                    continue
+            if any_only:
+                hit[q] = True
+                break
+            rows[k] = q
+            found[k] = b
+            if segments:
+                dist[k] = d
+            k += 1
+    return rows[:k], found[:k], dist[:k], hit

@@ -87,6 +87,7 @@ class LineContext:
     notes: list[str] = field(default_factory=list)
     failed: set = field(default_factory=set)  # segments that break rule 1, 2 or 3
     segment_ids: np.ndarray | None = None  # each segment's index in the scene (a context of some of them only)
+    _named: tuple | None = field(default=None, repr=False)  # what name() and prim() print, as Python values
 
     def __post_init__(self):
         self.violation = np.zeros(self.W * self.H, bool)
@@ -125,15 +126,23 @@ class LineContext:
         """Segment i's index in the scene (what findings call it)."""
         return i if self.segment_ids is None else int(self.segment_ids[i])
 
+    def _names(self) -> tuple:
+        """(window coordinates, draw, primitive, x-major) of every segment as Python lists: findings name
+        thousands of segments."""
+        if self._named is None:
+            self._named = ((self.lines.vertices / self.s).tolist(), self.lines.draw_index.tolist(),
+                           self.lines.primitive_index.tolist(), self.x_major.tolist())
+        return self._named
+
     def name(self, i: int) -> str:
-        a = self.lines.vertices[i, 0] / self.s
-        b = self.lines.vertices[i, 1] / self.s
-        return (f"segment {self.number(i)} (draw {int(self.lines.draw_index[i])}, "
-                f"primitive {int(self.lines.primitive_index[i])}: ({a[0]:.2f}, {a[1]:.2f}) -> "
-                f"({b[0]:.2f}, {b[1]:.2f}), {'x' if self.x_major[i] else 'y'}-major)")
+        window, draw, primitive, x_major = self._names()
+        (ax, ay), (bx, by) = window[i][0][:2], window[i][1][:2]
+        return (f"segment {self.number(i)} (draw {int(draw[i])}, primitive {int(primitive[i])}: "
+                f"({ax:.2f}, {ay:.2f}) -> ({bx:.2f}, {by:.2f}), {'x' if x_major[i] else 'y'}-major)")
 
     def prim(self, i: int) -> tuple[tuple[int, int], ...]:
-        return ((int(self.lines.draw_index[i]), int(self.lines.primitive_index[i])),)
+        _, draw, primitive, _ = self._names()
+        return ((int(draw[i]), int(primitive[i])),)
 
 
 def _reduce(keys: np.ndarray, values: np.ndarray, op) -> tuple[np.ndarray, np.ndarray]:
@@ -286,34 +295,45 @@ def rule1_correspondence(ctx: LineContext) -> list[Finding]:
                            (ctx.seg_e[near_rows], ctx.xy_e[near_rows]), (ctx.seg_e[miss], ctx.xy_e[miss]))
 
 
-def _slices(seg: np.ndarray, xy: np.ndarray, n: int) -> tuple[np.ndarray, list]:
-    """Rows sorted by segment: (per segment bounds, the rows' (x, y) as Python ints)."""
-    return np.searchsorted(seg, np.arange(n + 1)).tolist(), np.asarray(xy, np.int64).reshape(-1, 2).tolist()
+class _SegmentRows:
+    """Rows sorted by segment, as findings list them: per segment the number of rows and the (x, y) of its first
+    MAX_FINDING_PIXELS as Python ints (only those are converted)."""
+
+    def __init__(self, seg: np.ndarray, xy: np.ndarray, n: int):
+        bounds = np.searchsorted(seg, np.arange(n + 1))
+        listed = np.arange(len(seg)) - bounds[seg] < MAX_FINDING_PIXELS
+        xy = np.asarray(xy, np.int64).reshape(-1, 2)[listed]
+        self.count = np.diff(bounds).tolist()
+        self.start = np.searchsorted(seg[listed], np.arange(n + 1)).tolist()
+        self.x, self.y = xy[:, 0].tolist(), xy[:, 1].tolist()
+
+    def first(self, i: int) -> tuple[int, int]:
+        return self.x[self.start[i]], self.y[self.start[i]]
+
+    def pixels(self, i: int) -> tuple[tuple[int, int], ...]:
+        a, b = self.start[i], self.start[i + 1]
+        return tuple(zip(self.x[a:b], self.y[a:b]))
 
 
 def _rule1_findings(ctx: LineContext, segments: np.ndarray, offset: np.ndarray, far, near, missing) -> list[Finding]:
     """The findings of rule1_correspondence, per segment in order: its far fragments, then its missing ones."""
-    (fb, fxy), (nb, nxy), (mb, mxy) = (_slices(*rows, ctx.n_seg) for rows in (far, near, missing))
-    cap = MAX_FINDING_PIXELS
+    far, near, missing = (_SegmentRows(*rows, ctx.n_seg) for rows in (far, near, missing))
     findings = []
     for i in segments.tolist():
         ctx.failed.add(i)
         d = int(offset[i])
-        f0, f1, m0, m1 = fb[i], fb[i + 1], mb[i], mb[i + 1]
-        if f1 > f0:
+        if far.count[i]:
             shift = f" (offset {d:+d} along the major axis)" if d else ""
             findings.append(Finding(
                 VIOLATION, "rule 1",
-                f"rule 1: {ctx.name(i)}: {f1 - f0} fragment(s) more than one unit from the corresponding "
-                f"diamond-exit fragment{shift}, e.g. {tuple(fxy[f0])}",
-                tuple(map(tuple, fxy[f0:min(f1, f0 + cap)])), ctx.prim(i),
-                tuple(map(tuple, nxy[nb[i]:min(nb[i + 1], nb[i] + cap)]))))
-        if m1 > m0:
-            rows = tuple(map(tuple, mxy[m0:min(m1, m0 + cap)]))
+                f"rule 1: {ctx.name(i)}: {far.count[i]} fragment(s) more than one unit from the corresponding "
+                f"diamond-exit fragment{shift}, e.g. {far.first(i)}", far.pixels(i), ctx.prim(i), near.pixels(i)))
+        if missing.count[i]:
+            rows = missing.pixels(i)
             findings.append(Finding(
                 VIOLATION, "rule 1",
-                f"rule 1: {ctx.name(i)}: {m1 - m0} diamond-exit fragment(s) inside the segment have no "
-                f"corresponding fragment, e.g. {tuple(mxy[m0])} (rule 2's one-fragment allowance is "
+                f"rule 1: {ctx.name(i)}: {missing.count[i]} diamond-exit fragment(s) inside the segment have no "
+                f"corresponding fragment, e.g. {missing.first(i)} (rule 2's one-fragment allowance is "
                 f"for the first and last fragments: 14.5.1 allows other algorithms for the initial and final "
                 f"conditions)", rows, ctx.prim(i), rows))
     return findings
@@ -410,12 +430,11 @@ def rule3_columns(ctx: LineContext) -> list[Finding]:
     rows = np.flatnonzero(crowded_row & loop[ctx.a_seg])
     e_rows = np.flatnonzero(e_crowded & loop[ctx.seg_e])
     ctx.mark(ctx.a_pid[rows[~ctx.a_movable[rows] | (ctx.a_kept[rows] > 0)]])
-    fb, fxy = _slices(ctx.a_seg[rows], xy_a[rows], ctx.n_seg)
-    eb, exy = _slices(ctx.seg_e[e_rows], ctx.xy_e[e_rows], ctx.n_seg)
+    produced = _SegmentRows(ctx.a_seg[rows], xy_a[rows], ctx.n_seg)
+    expected = _SegmentRows(ctx.seg_e[e_rows], ctx.xy_e[e_rows], ctx.n_seg)
     columns = (crowded_keys - key_seg * _KEY - _OFF).tolist()
     counts = crowded_counts.tolist()
     kb = key_bounds.tolist()
-    cap = MAX_FINDING_PIXELS
     for i in np.flatnonzero(loop).tolist():
         crowded = columns[kb[i]:kb[i + 1]]
         ctx.failed.add(i)
@@ -424,8 +443,7 @@ def rule3_columns(ctx: LineContext) -> list[Finding]:
             VIOLATION, "rule 3",
             f"rule 3: {ctx.name(i)}: {axis} {', '.join(str(c) for c in crowded[:10])} "
             f"hold{'s' if len(crowded) == 1 else ''} {max(counts[kb[i]:kb[i + 1]])} fragments (at most {ctx.width})",
-            tuple(map(tuple, fxy[fb[i]:min(fb[i + 1], fb[i] + cap)])), ctx.prim(i),
-            tuple(map(tuple, exy[eb[i]:min(eb[i + 1], eb[i] + cap)]))))
+            produced.pixels(i), ctx.prim(i), expected.pixels(i)))
     return findings
 
 

@@ -122,15 +122,22 @@ def _asked(ctx: LineContext, relevant: np.ndarray) -> tuple[np.ndarray, np.ndarr
     capture = CAPTURE_PX + (ctx.width - 1) / 2
     v0, v1 = ctx.lines.vertices[:, 0] / ctx.s, ctx.lines.vertices[:, 1] / ctx.s
     differing = relevant & ctx.facts.differs
-    _, near, _ = near_points(np.flatnonzero(differing), v0, v1, capture, W, H)
-    checked = np.zeros(ctx.n_seg, bool)
-    checked[near] = True
-    checked[ctx.seg_e[ctx.use_e & differing[ctx.pid_e]]] = True
     ii, jj = line_rules.joints(ctx)
-    partner = np.zeros(ctx.n_seg, bool)
-    partner[jj[checked[ii]]] = True
-    partner[ii[checked[jj]]] = True
-    segments = np.flatnonzero(checked | partner)
+
+    def with_partners(checked):
+        partner = np.zeros(ctx.n_seg, bool)
+        partner[jj[checked[ii]]] = True
+        partner[ii[checked[jj]]] = True
+        return np.flatnonzero(checked | partner)
+    checked = np.zeros(ctx.n_seg, bool)
+    checked[ctx.seg_e[ctx.use_e & differing[ctx.pid_e]]] = True
+    # where the segments expecting a differing pixel are already most of them (scattered differences), the
+    # segments near one can only add to them: every pixel is asked without the pixel queries
+    if 2 * len(with_partners(checked)) >= ctx.n_seg:
+        return relevant, None
+    _, near, _ = near_points(np.flatnonzero(differing), v0, v1, capture, W, H)
+    checked[near] = True
+    segments = with_partners(checked)
     if 2 * len(segments) >= ctx.n_seg:
         return relevant, None
     _, x, y, _ = segment_neighbourhood(v0[segments], v1[segments], capture, W, H, relevant)

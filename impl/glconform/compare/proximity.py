@@ -104,70 +104,55 @@ TILE = 16  # pixels per side of the tiles boxes are binned into for point querie
 SMALL_PAIRS = 1 << 14  # below this many (pixel, box) pairs every pair is tested
 
 
-def box_pairs(pids: np.ndarray, lo: np.ndarray, hi: np.ndarray, width: int, height: int
-              ) -> tuple[np.ndarray, np.ndarray]:
-    """(query row, box) for every box [lo[i], hi[i]] ((n, 2) window coordinates, inclusive) holding the centre of
-    pixel pids[row], in no particular order: the boxes are binned into TILE x TILE tiles once, and each pixel tests
-    only its tile's, so the cost grows with the queried pixels and the boxes near them, never with the image (a
-    handful of pixels and boxes test every pair)."""
+def _tile_pairs(pids, lo, hi, width: int, height: int, segments=None, radius: float = 0.0, any_only: bool = False):
+    """kernels.tile_pairs over the boxes [lo[i], hi[i]] ((n, 2) window coordinates, inclusive): binned into
+    TILE x TILE tiles, or one tile holding every box where a handful of pixels and boxes test every pair."""
     pids = np.asarray(pids, np.int64)
-    empty = np.zeros(0, np.int64)
-    if len(pids) == 0 or len(lo) == 0:
-        return empty, empty.copy()
     # pixel x holds a centre in [lo, hi] when ceil(lo - 1/2) <= x <= floor(hi - 1/2)
     x0 = np.maximum(np.ceil(lo[:, 0] - 0.5), 0).astype(np.int64)
     x1 = np.minimum(np.floor(hi[:, 0] - 0.5), width - 1).astype(np.int64)
     y0 = np.maximum(np.ceil(lo[:, 1] - 0.5), 0).astype(np.int64)
     y1 = np.minimum(np.floor(hi[:, 1] - 0.5), height - 1).astype(np.int64)
     live = np.flatnonzero((x0 <= x1) & (y0 <= y1))
-    px, py = pids % width, pids // width
-    if len(pids) * len(live) <= SMALL_PAIRS:  # few enough to test every pair: no binning
-        row = np.repeat(np.arange(len(pids)), len(live))
-        cand = np.tile(live, len(pids))
-    else:
-        row, cand = _binned(px, py, x0, x1, y0, y1, live, width, height)
-    x, y = px[row], py[row]
-    inside = (x >= x0[cand]) & (x <= x1[cand]) & (y >= y0[cand]) & (y <= y1[cand])
-    return row[inside], cand[inside]
+    tile = TILE if len(pids) * len(live) > SMALL_PAIRS else max(width, height, 1)
+    p0, p1 = segments if segments is not None else (np.zeros((1, 2)), np.zeros((1, 2)))
+    from . import kernels  # numba: imported on first use, not with the package
+    return kernels.tile_pairs(pids % width, pids // width, x0, x1, y0, y1, live, tile, -(-width // tile),
+                              -(-height // tile), p0, p1, float(radius), segments is not None, any_only)
 
 
-def _binned(px, py, x0, x1, y0, y1, live, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
-    """(query row, box) candidates: the boxes of each queried pixel's tile."""
-    tiles_x = (width + TILE - 1) // TILE
-    tx0, tx1, ty0, ty1 = x0[live] // TILE, x1[live] // TILE, y0[live] // TILE, y1[live] // TILE
-    nx, ny = tx1 - tx0 + 1, ty1 - ty0 + 1
-    box = np.repeat(live, nx * ny)
-    k = np.arange(len(box)) - np.repeat(np.cumsum(nx * ny) - nx * ny, nx * ny)
-    nxr = np.repeat(nx, nx * ny)
-    tile = (np.repeat(ty0, nx * ny) + k // nxr) * tiles_x + np.repeat(tx0, nx * ny) + k % nxr
-    order = np.argsort(tile, kind="stable")
-    box = box[order]
-    n_tiles = tiles_x * ((height + TILE - 1) // TILE)
-    per_tile = np.bincount(tile, minlength=n_tiles)
-    start = np.cumsum(per_tile) - per_tile
-    qt = (py // TILE) * tiles_x + px // TILE
-    count = per_tile[qt]
-    row = np.repeat(np.arange(len(px)), count)
-    return row, box[np.repeat(start[qt], count) + np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)]
+def box_pairs(pids: np.ndarray, lo: np.ndarray, hi: np.ndarray, width: int, height: int
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """(query row, box) for every box [lo[i], hi[i]] ((n, 2) window coordinates, inclusive) holding the centre of
+    pixel pids[row], in no particular order: the boxes are binned into TILE x TILE tiles once, and each pixel tests
+    only its tile's, so the cost grows with the queried pixels and the boxes near them, never with the image."""
+    empty = np.zeros(0, np.int64)
+    if len(pids) == 0 or len(lo) == 0:
+        return empty, empty.copy()
+    row, box, _, _ = _tile_pairs(pids, lo, hi, width, height)
+    return row, box
+
+
+def _segments(pids, p0, p1, radius: float, width: int, height: int, any_only: bool):
+    p0 = np.ascontiguousarray(p0, dtype=np.float64).reshape(-1, 2)
+    p1 = np.ascontiguousarray(p1, dtype=np.float64).reshape(-1, 2)
+    return _tile_pairs(pids, np.minimum(p0, p1) - radius, np.maximum(p0, p1) + radius, width, height, (p0, p1),
+                       radius, any_only)
 
 
 def near_points(pids: np.ndarray, p0: np.ndarray, p1: np.ndarray, radius: float, width: int, height: int
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(query row, segment, distance) for every segment p0[i] -> p1[i] whose centre line passes within `radius`
     (inclusive) of the centre of pixel pids[row]: the pairs segment_neighbourhood gives at those pixels."""
-    p0 = np.asarray(p0, dtype=np.float64).reshape(-1, 2)
-    p1 = np.asarray(p1, dtype=np.float64).reshape(-1, 2)
-    row, seg = box_pairs(pids, np.minimum(p0, p1) - radius, np.maximum(p0, p1) + radius, width, height)
-    pids = np.asarray(pids, np.int64)[row]
-    dist = point_segment_distance(pids % width + 0.5, pids // width + 0.5, p0[seg], p1[seg])
-    near = dist <= radius
-    return row[near], seg[near], dist[near]
+    if len(pids) == 0 or len(p0) == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
+    row, seg, dist, _ = _segments(pids, p0, p1, radius, width, height, False)
+    return row, seg, dist
 
 
 def near_any(pids: np.ndarray, p0: np.ndarray, p1: np.ndarray, radius: float, width: int, height: int
              ) -> np.ndarray:
     """(len(pids),) bool: the pixel centre lies within radius of a segment (near_mask at those pixels)."""
-    row, _, _ = near_points(pids, p0, p1, radius, width, height)
-    out = np.zeros(len(pids), bool)
-    out[row] = True
-    return out
+    if len(pids) == 0 or len(p0) == 0:
+        return np.zeros(len(pids), bool)
+    return _segments(pids, p0, p1, radius, width, height, True)[3]

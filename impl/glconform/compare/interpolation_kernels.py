@@ -1,0 +1,84 @@
+"""The error model's per-fragment interpolation, compiled (numba): each kernel gives exactly what the numpy
+expressions of compare.error_model it replaces give (the same float operations in the same order), without
+gathering a (fragments, vertices, columns) copy of the vertex table first.
+
+- interpolate: perspective-correct interpolation (14.6.1 eq. 14.9) of some columns of a per-vertex table;
+- shifted_difference: |c(centre + step) - c(centre)| of the nominal colour, one pixel over in x or y (the
+  interpolation term's gradient).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def interpolate(inv_w, table, index, weights, columns):
+    """(n, len(columns)): table[index[i]] ((k, m) per primitive) weighted by weights[i] * inv_w[index[i]],
+    normalized, at the given columns (error_model._interpolate: w / sum(w), then the sum over the k vertices in
+    order)."""
+    n, k = weights.shape
+    out = np.empty((n, len(columns)))
+    wv = np.empty(k)
+    for i in range(n):
+        p = index[i]
+        total = 0.0
+        for v in range(k):
+            wv[v] = weights[i, v] * inv_w[p, v]
+            total += wv[v]
+        for v in range(k):
+            wv[v] = wv[v] / total
+        for j in range(len(columns)):
+            c = columns[j]
+            acc = wv[0] * table[p, 0, c]
+            for v in range(1, k):
+                acc += wv[v] * table[p, v, c]
+            out[i, j] = acc
+    return out
+
+
+@njit(cache=True)
+def _barycentric(ax, ay, bx, by, cx, cy, px, py, out):
+    # error_model._barycentric for one point: l0, l1 from the cross products over the area, l2 = 1 - l0 - l1
+    area = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    l0 = ((bx - px) * (cy - py) - (by - py) * (cx - px)) / area
+    l1 = ((cx - px) * (ay - py) - (cy - py) * (ax - px)) / area
+    out[0] = l0
+    out[1] = l1
+    out[2] = 1.0 - l0 - l1
+
+
+@njit(cache=True)
+def shifted_difference(vertices, scale, inv_w, table, index, x, y, back, nominal, step_x, step_y, total):
+    """total += |nan_to_num(c(centre + step) - nominal)| per fragment: c interpolated (as `interpolate`, at every
+    column of table: front then back nominal colours, 4 each) at the window barycentrics of the pixel centre
+    (x + 1/2, y + 1/2) moved by (step_x, step_y) in triangle vertices[index[i]] / scale; back[i]: the fragment
+    shows the back colours."""
+    n = len(index)
+    w = np.empty(3)
+    wv = np.empty(3)
+    big = np.finfo(np.float64).max
+    for i in range(n):
+        p = index[i]
+        px, py = x[i] + 0.5 + step_x, y[i] + 0.5 + step_y
+        _barycentric(vertices[p, 0, 0] / scale, vertices[p, 0, 1] / scale, vertices[p, 1, 0] / scale,
+                     vertices[p, 1, 1] / scale, vertices[p, 2, 0] / scale, vertices[p, 2, 1] / scale, px, py, w)
+        total_w = 0.0
+        for v in range(3):
+            wv[v] = w[v] * inv_w[p, v]
+            total_w += wv[v]
+        for v in range(3):
+            wv[v] = wv[v] / total_w
+        first = 4 if back[i] else 0
+        for j in range(4):
+            c = first + j
+            value = (wv[0] * table[p, 0, c] + wv[1] * table[p, 1, c]) + wv[2] * table[p, 2, c]
+            d = value - nominal[i, j]
+            if math.isnan(d):
+                d = 0.0
+            elif math.isinf(d):
+                d = big
+            total[i, j] += abs(d)
