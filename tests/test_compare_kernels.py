@@ -40,7 +40,7 @@ def test_neighbourhood_is_every_pixel_within_reach_of_every_segment():
             assert np.all(np.diff(s) >= 0)  # segments in order
 
 
-@pytest.mark.parametrize("pixels", [200, 10 ** 7])  # pixel ids counted (a few per pair), sorted (sparse ids)
+@pytest.mark.parametrize("pixels", [200, 10 ** 7])  # pixel ids of a few digits, of several (radix sort)
 def test_candidate_order_is_the_lexicographic_order(pixels):
     rng = np.random.default_rng(4)
     n = 3000
@@ -53,7 +53,12 @@ def test_candidate_order_is_the_lexicographic_order(pixels):
     at = rng.integers(0, 2000, 1000)  # pairs at expected pixels, of the expecting segment or not
     cp[:1000] = exp_pid[at]
     cs[:500] = exp_seg[at[:500]]
-    order, expecting, inner, position = kernels.candidate_order(cs, cp, cd, exp_pid, exp_seg, exp_inner)
+    # both sorted by segment (as segment_neighbourhood and the diamond-exit fragments come), ties in random order
+    by_seg = np.argsort(cs, kind="stable")
+    cs, cp, cd = cs[by_seg], cp[by_seg], cd[by_seg]
+    by_seg = np.argsort(exp_seg, kind="stable")
+    exp_pid, exp_seg, exp_inner = exp_pid[by_seg], exp_seg[by_seg], exp_inner[by_seg]
+    order, expecting, inner, position = kernels.candidate_order(cs, cp, cd, exp_pid, exp_seg, exp_inner, pixels)
     first = {}
     for k, (p, s_) in enumerate(zip(exp_pid.tolist(), exp_seg.tolist())):
         first.setdefault((p, s_), k)
@@ -68,7 +73,7 @@ def test_candidate_order_is_the_lexicographic_order(pixels):
     assert np.array_equal(position, want_pos)
 
 
-@pytest.mark.parametrize("W, H", [(30, 20), (3000, 2000)])  # cells counted (dense), sorted (sparse)
+@pytest.mark.parametrize("W, H", [(30, 20), (3000, 2000)])
 def test_fits_near_is_within_one_unit_of_a_fragment_of_the_same_segment(W, H):
     rng = np.random.default_rng(5)
     frag_seg = rng.integers(0, 10, 400)
@@ -83,9 +88,30 @@ def test_fits_near_is_within_one_unit_of_a_fragment_of_the_same_segment(W, H):
     x[:400] = np.clip(frag_x[at] + rng.integers(-2, 3, 400), 0, W - 1)
     y[:400] = np.clip(frag_y[at] + rng.integers(-2, 3, 400), 0, H - 1)
     seg[:200] = frag_seg[at[:200]]
+    by_seg = np.argsort(seg, kind="stable")  # both sorted by segment, as the line rules hold them
+    seg, x, y = seg[by_seg], x[by_seg], y[by_seg]
+    by_seg = np.argsort(frag_seg, kind="stable")
+    frag_seg, frag_x, frag_y = frag_seg[by_seg], frag_x[by_seg], frag_y[by_seg]
     got = kernels.fits_near(seg, x, y, frag_seg, frag_x, frag_y, has, ends, W, H)
     same = seg[:, None] == frag_seg[None, :]
     near = (np.abs(x[:, None] - frag_x[None]) <= 1) & (np.abs(y[:, None] - frag_y[None]) <= 1)
     at_end = np.all(np.abs(np.stack([x, y], axis=1)[:, None, :] - ends[seg]) <= 1, axis=2).any(axis=1)
     want = (same & near).any(axis=1) | (~has[seg] & at_end)
     assert np.array_equal(got, want) and want.any() and not want.all()
+
+
+def test_stable_order_is_numpys_stable_argsort():
+    rng = np.random.default_rng(6)
+    for keys in (rng.integers(0, 5, 1000), rng.integers(-10 ** 12, 10 ** 12, 1000), np.zeros(3, np.int64),
+                 np.array([7]), np.zeros(0, np.int64)):
+        assert np.array_equal(kernels.stable_order(keys.astype(np.int64)), np.argsort(keys, kind="stable"))
+
+
+def test_the_per_segment_kernels_refuse_rows_out_of_segment_order():
+    seg = np.array([1, 0])
+    xy = np.array([0, 0])
+    with pytest.raises(ValueError, match="sorted by segment"):
+        kernels.fits_near(seg, xy, xy, np.array([0]), np.array([0]), np.array([0]), np.ones(2, bool),
+                          np.zeros((2, 2, 2), np.int64), 4, 4)
+    with pytest.raises(ValueError, match="sorted by segment"):
+        kernels.candidate_order(seg, xy, np.zeros(2), np.array([0]), np.array([0]), np.array([True]), 16)

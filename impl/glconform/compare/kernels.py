@@ -1,9 +1,10 @@
-"""The line rules' per-pair loops, compiled (numba): each kernel gives exactly what the numpy expression it replaces
+"""The comparator's per-pair loops, compiled (numba): each kernel gives exactly what the numpy expression it replaces
 gives (the same float operations in the same order, the same order of rows), without its sorts and temporaries.
 
 - neighbourhood: the (segment, pixel) pairs within a radius, per segment, column, row (proximity.segment_neighbourhood);
 - candidate_order: the pairs grouped by pixel, those whose segment expects the pixel first (compare.lines);
-- fits_near: whether a pixel is within one unit of one of its segment's diamond-exit fragments (line_rules).
+- fits_near: whether a pixel is within one unit of one of its segment's diamond-exit fragments (line_rules);
+- tile_pairs: the (pixel, box) pairs of point queries, boxes binned into tiles (compare.proximity).
 """
 
 from __future__ import annotations
@@ -29,100 +30,142 @@ def _distance(px, py, ax, ay, bx, by):
 def neighbourhood(live, p0, p1, x_major, c_lo, ncol, lo_u, hi_u, u0, v0, slope, reach, radius, width, height,
                   where, use_where):
     """(segment, x, y, distance) of every pixel centre within radius of a live segment: segments in order, then
-    columns (rows for y-major) upwards, then the rows of a column upwards. Two passes: count, then fill."""
-    out_n = 0
-    for fill in range(2):
-        if fill == 1:
-            seg = np.empty(out_n, np.int64)
-            xs = np.empty(out_n, np.int64)
-            ys = np.empty(out_n, np.int64)
-            ds = np.empty(out_n, np.float64)
-        k = 0
-        for s in live:
-            for c in range(ncol[s]):
-                col = c_lo[s] + c
-                uc = min(max(col + 0.5, lo_u[s]), hi_u[s])
-                vc = v0[s] + (uc - u0[s]) * slope[s]
-                row0 = np.int64(math.floor(vc)) - reach[s]
-                for r in range(2 * reach[s] + 1):
-                    row = row0 + r
-                    x, y = (col, row) if x_major[s] else (row, col)
-                    if x < 0 or x >= width or y < 0 or y >= height:
-                        continue
-                    if use_where and not where[y * width + x]:
-                        continue
-                    d = _distance(x + 0.5, y + 0.5, p0[s, 0], p0[s, 1], p1[s, 0], p1[s, 1])
-                    if d <= radius:
-                        if fill == 1:
-                            seg[k], xs[k], ys[k], ds[k] = s, x, y, d
-                        k += 1
-        out_n = k
-    return seg, xs, ys, ds
-
-
-COUNTING_SLACK = 8  # a key range up to this many times the rows (plus COUNTING_FLOOR) is counted, else sorted
-COUNTING_FLOOR = 1024
-
-
-@njit(cache=True)
-def _runs(keys):
-    """keys grouped: (rows in increasing key order, ties in row order, as np.argsort(keys, kind="stable"); the
-    lowest key; the start of each key's run, indexed by key - lowest, or an empty array). A key range that is small
-    beside the rows is counted (its runs found by index), a wider one merge-sorted (found by binary search), so
-    the cost follows the rows, never the image."""
-    n = len(keys)
-    if n == 0:
-        return np.zeros(0, np.int64), np.int64(0), np.zeros(0, np.int64)
-    lo, hi = keys.min(), keys.max()
-    if hi - lo + 1 > COUNTING_SLACK * n + COUNTING_FLOOR:
-        return np.argsort(keys, kind="mergesort"), lo, np.zeros(0, np.int64)
-    start = np.zeros(hi - lo + 2, np.int64)
-    for k in keys:
-        start[k - lo + 1] += 1
-    for i in range(hi - lo + 1):
-        start[i + 1] += start[i]
-    at = start[:-1].copy()
-    rows = np.empty(n, np.int64)
-    for i in range(n):
-        rows[at[keys[i] - lo]] = i
-        at[keys[i] - lo] += 1
-    return rows, lo, start
+    columns (rows for y-major) upwards, then the rows of a column upwards. Two passes: which cells lie in the
+    viewport and `where` (one flag each, read back in order), then the distances of those."""
+    cells = 0
+    for s in live:
+        cells += ncol[s] * (2 * reach[s] + 1)
+    asked = np.zeros(cells, np.bool_)
+    bound = 0
+    i = 0
+    for s in live:
+        for c in range(ncol[s]):
+            col = c_lo[s] + c
+            row0 = _first_row(col, lo_u[s], hi_u[s], u0[s], v0[s], slope[s], reach[s])
+            for r in range(2 * reach[s] + 1):
+                x, y = (col, row0 + r) if x_major[s] else (row0 + r, col)
+                if 0 <= x < width and 0 <= y < height and (not use_where or where[y * width + x]):
+                    asked[i] = True
+                    bound += 1
+                i += 1
+    seg = np.empty(bound, np.int64)
+    xs = np.empty(bound, np.int64)
+    ys = np.empty(bound, np.int64)
+    ds = np.empty(bound, np.float64)
+    k = 0
+    i = 0
+    for s in live:
+        rows = 2 * reach[s] + 1
+        for c in range(ncol[s]):
+            col = c_lo[s] + c
+            row0 = _first_row(col, lo_u[s], hi_u[s], u0[s], v0[s], slope[s], reach[s])
+            for r in range(rows):
+                if not asked[i + r]:
+                    continue
+                x, y = (col, row0 + r) if x_major[s] else (row0 + r, col)
+                d = _distance(x + 0.5, y + 0.5, p0[s, 0], p0[s, 1], p1[s, 0], p1[s, 1])
+                if d <= radius:
+                    seg[k], xs[k], ys[k], ds[k] = s, x, y, d
+                    k += 1
+            i += rows
+    return seg[:k], xs[:k], ys[:k], ds[:k]
 
 
 @njit(cache=True, inline="always")
-def _run(key, sorted_keys, lo, start):
-    """[a, b): the positions of `key` in the grouped order of _runs (sorted_keys: the keys in that order)."""
-    if len(start):
-        k = key - lo
-        if k < 0 or k >= len(start) - 1:
-            return 0, 0
-        return start[k], start[k + 1]
-    return np.searchsorted(sorted_keys, key, side="left"), np.searchsorted(sorted_keys, key, side="right")
+def _first_row(col, lo_u, hi_u, u0, v0, slope, reach):
+    # the lowest minor coordinate of a column's cells: the centre line at the column centre, clamped to the segment
+    uc = min(max(col + 0.5, lo_u), hi_u)
+    return np.int64(math.floor(v0 + (uc - u0) * slope)) - reach
+
+
+RADIX_BITS = 11  # digits of the stable radix sort (a 2048-entry histogram stays in the first-level cache)
 
 
 @njit(cache=True)
-def candidate_order(cs, cp, cd, exp_pid, exp_seg, exp_inner):
-    """For pairs (segment cs, pixel cp, distance cd): whether the segment expects the pixel (a diamond-exit fragment
-    (exp_pid, exp_seg)), whether as an inner one (exp_inner of the first such fragment), and the pairs' order:
-    by pixel, then expecting and inner before expecting before the rest, then by distance, ties in input order
-    (np.lexsort((cd, cp * 4 + ~expecting * 2 + ~inner))); with, in that order, each pair's position among its
-    pixel's pairs."""
+def stable_order(keys):
+    """np.argsort(keys, kind="stable") of integer keys: a least-significant-digit radix sort of keys - min, so
+    the cost follows the rows and the number of digits of the key range, never the range itself."""
+    n = len(keys)
+    order = np.arange(n)
+    if n < 2:
+        return order
+    lo = keys.min()
+    span = keys.max() - lo
+    digits = keys - lo
+    other = np.empty(n, np.int64)
+    other_digits = np.empty(n, np.int64)
+    size = 1 << RADIX_BITS
+    shift = 0
+    while (span >> shift) > 0:
+        count = np.zeros(size + 1, np.int64)
+        for i in range(n):
+            count[((digits[i] >> shift) & (size - 1)) + 1] += 1
+        for d in range(size):
+            count[d + 1] += count[d]
+        for i in range(n):
+            d = (digits[i] >> shift) & (size - 1)
+            other[count[d]] = order[i]
+            other_digits[count[d]] = digits[i]
+            count[d] += 1
+        order, other = other, order
+        digits, other_digits = other_digits, digits
+        shift += RADIX_BITS
+    return order
+
+
+@njit(cache=True)
+def _segment_end(seg, start):
+    # the end of the run of seg[start]'s rows (seg sorted)
+    end = start
+    while end < len(seg) and seg[end] == seg[start]:
+        end += 1
+    return end
+
+
+@njit(cache=True)
+def _check_sorted(seg):
+    for i in range(1, len(seg)):
+        if seg[i] < seg[i - 1]:
+            raise ValueError("rows must be sorted by segment")
+
+
+@njit(cache=True)
+def candidate_order(cs, cp, cd, exp_pid, exp_seg, exp_inner, n_pixels):
+    """For pairs (segment cs, pixel cp < n_pixels, distance cd), sorted by segment: whether the segment expects the
+    pixel (a diamond-exit fragment (exp_pid, exp_seg), those sorted by segment too), whether as an inner one
+    (exp_inner of its first such fragment), and the pairs' order: by pixel, then expecting and inner before
+    expecting before the rest, then by distance, ties in input order (np.lexsort((cd, cp * 4 + ~expecting * 2 +
+    ~inner))); with, in that order, each pair's position among its pixel's pairs. One segment at a time, its
+    expected pixels are marked in a pixel array and its pairs read there."""
+    _check_sorted(cs)
+    _check_sorted(exp_seg)
     n = len(cs)
-    e_rows, e_lo, e_start = _runs(exp_pid)
-    e_sorted = exp_pid[e_rows]
     expecting = np.zeros(n, np.bool_)
     inner = np.zeros(n, np.bool_)
     tier = np.empty(n, np.int64)
-    for i in range(n):
-        a, b = _run(cp[i], e_sorted, e_lo, e_start)
-        for j in range(a, b):
-            e = e_rows[j]
-            if exp_seg[e] == cs[i]:
-                expecting[i] = True
-                inner[i] = exp_inner[e]
-                break
-        tier[i] = (0 if expecting[i] else 2) + (0 if inner[i] else 1)
-    order, _, _ = _runs(cp)
+    mark = np.full(n_pixels, -1, np.int64)
+    j = 0
+    i = 0
+    while i < n:
+        s = cs[i]
+        while j < len(exp_seg) and exp_seg[j] < s:
+            j += 1
+        j_end = _segment_end(exp_seg, j) if j < len(exp_seg) and exp_seg[j] == s else j
+        for e in range(j, j_end):
+            if mark[exp_pid[e]] < 0:
+                mark[exp_pid[e]] = e
+        i_end = _segment_end(cs, i)
+        for q in range(i, i_end):
+            e = mark[cp[q]]
+            if e >= 0:
+                expecting[q] = True
+                inner[q] = exp_inner[e]
+        for e in range(j, j_end):
+            mark[exp_pid[e]] = -1
+        i = i_end
+    for q in range(n):
+        tier[q] = (0 if expecting[q] else 2) + (0 if inner[q] else 1)
+    order = stable_order(cp)
     position = np.empty(n, np.int64)  # of each pair in its pixel's run, in the new order
     first = 0
     for a in range(n + 1):
@@ -144,37 +187,42 @@ def candidate_order(cs, cp, cd, exp_pid, exp_seg, exp_inner):
 
 @njit(cache=True)
 def fits_near(seg, x, y, frag_seg, frag_x, frag_y, has_frag, ends, width, height):
-    """For each (seg, x, y) with (x, y) in the viewport: a fragment of the same segment among frag_* lies within one
-    unit in x and y (the fragments may lie one pixel outside the viewport; those further out are never near), or,
-    for a segment without fragments (has_frag), one of the two pixels ends[seg] ((n, 2, 2)) does."""
+    """For each (seg, x, y) with (x, y) in the viewport, sorted by segment: a fragment of the same segment among
+    frag_* (sorted by segment too) lies within one unit in x and y (the fragments may lie one pixel outside the
+    viewport; those further out are never near), or, for a segment without fragments (has_frag), one of the two
+    pixels ends[seg] ((n, 2, 2)) does. One segment at a time, its fragments are marked in a grid of the viewport
+    grown by a pixel and its queries read the 3 x 3 cells around them."""
+    _check_sorted(seg)
+    _check_sorted(frag_seg)
     W2 = width + 2
-    keep = np.zeros(len(frag_seg), np.bool_)
-    for i in range(len(frag_seg)):
-        keep[i] = -1 <= frag_x[i] <= width and -1 <= frag_y[i] <= height
-    kept = np.flatnonzero(keep)
-    cell = (frag_y[kept] + 1) * W2 + frag_x[kept] + 1
-    rows, lo, start = _runs(cell)
-    sorted_cells = cell[rows]
+    grid = np.zeros(W2 * (height + 2), np.bool_)
     out = np.zeros(len(seg), np.bool_)
-    for i in range(len(seg)):
+    j = 0
+    i = 0
+    while i < len(seg):
         s = seg[i]
+        i_end = _segment_end(seg, i)
         if not has_frag[s]:
-            for k in range(2):
-                if abs(x[i] - ends[s, k, 0]) <= 1 and abs(y[i] - ends[s, k, 1]) <= 1:
-                    out[i] = True
+            for q in range(i, i_end):
+                for k in range(2):
+                    if abs(x[q] - ends[s, k, 0]) <= 1 and abs(y[q] - ends[s, k, 1]) <= 1:
+                        out[q] = True
+            i = i_end
             continue
-        for dy in range(-1, 2):
-            c0 = (y[i] + 1 + dy) * W2 + x[i] + 1
-            for dx in range(-1, 2):
-                a, b = _run(c0 + dx, sorted_cells, lo, start)
-                for j in range(a, b):
-                    if frag_seg[kept[rows[j]]] == s:
-                        out[i] = True
-                        break
-                if out[i]:
-                    break
-            if out[i]:
-                break
+        while j < len(frag_seg) and frag_seg[j] < s:
+            j += 1
+        j_end = _segment_end(frag_seg, j) if j < len(frag_seg) and frag_seg[j] == s else j
+        for f in range(j, j_end):
+            if -1 <= frag_x[f] <= width and -1 <= frag_y[f] <= height:
+                grid[(frag_y[f] + 1) * W2 + frag_x[f] + 1] = True
+        for q in range(i, i_end):
+            c0 = (y[q] + 1) * W2 + x[q] + 1
+            out[q] = (grid[c0 - W2 - 1] or grid[c0 - W2] or grid[c0 - W2 + 1] or grid[c0 - 1] or grid[c0]
+                      or grid[c0 + 1] or grid[c0 + W2 - 1] or grid[c0 + W2] or grid[c0 + W2 + 1])
+        for f in range(j, j_end):
+            if -1 <= frag_x[f] <= width and -1 <= frag_y[f] <= height:
+                grid[(frag_y[f] + 1) * W2 + frag_x[f] + 1] = False
+        i = i_end
     return out
 
 

@@ -97,14 +97,15 @@ def _candidates(ctx: LineContext, relevant: np.ndarray) -> _Candidates:
     cs, cx, cy, cd = segment_neighbourhood(v0, v1, capture, W, ctx.H, relevant)
     cp = cy * W + cx
     e = ctx.use_e
+    # whether the pixel could be the segment's fragment, while the pairs are still in segment order
+    fits = fits_segment(ctx, cs, cx, cy) if len(cp) else np.zeros(0, bool)
     # the segments that expect a pixel first (those that cannot spare it before those for which it is a first or
     # last fragment, which rule 2 lets them omit), then by distance
     from . import kernels  # numba: imported on first use, not with the package
     order, expecting, inner, rank = kernels.candidate_order(cs, cp, cd, ctx.pid_e[e], ctx.seg_e[e],
-                                                            ctx.groups.inner_e[e])
-    cs, cp, cd, expecting, inner = cs[order], cp[order], cd[order], expecting[order], inner[order]
+                                                            ctx.groups.inner_e[e], ctx.N)
+    cs, cp, cd, expecting, inner, fits = cs[order], cp[order], cd[order], expecting[order], inner[order], fits[order]
     first = rank == 0
-    fits = fits_segment(ctx, cs, np.stack([cp % W, cp // W], axis=1)) if len(cp) else np.zeros(0, bool)
     return _Candidates(cs, cp, cd, expecting, inner, first, rank, fits)
 
 
