@@ -283,3 +283,81 @@ def tile_pairs(px, py, x0, x1, y0, y1, live, tile, tiles_x, tiles_y, p0, p1, rad
                 dist[k] = d
             k += 1
     return rows[:k], found[:k], dist[:k], hit
+
+
+@njit(cache=True)
+def column_groups(seg, major, minor, use, n, far):
+    """The diamond-exit fragments (segment seg, major and minor coordinate, counted `use`) grouped by (segment,
+    major coordinate), in the order of those keys, each segment's groups in a dense range of slots: one per major
+    coordinate from one before its fragments' lowest to one after their highest (base[s] + major - e_lo[s] + 1;
+    a segment without fragments has none, and e_lo = far, e_hi = -far). Returns (e_lo, e_hi, base (n + 1,),
+    slot_group (the group in each slot, -1 where none), per group: slot, segment, lowest and highest minor
+    coordinate, holds a counted fragment, every fragment counted; per fragment: its group)."""
+    e_lo = np.full(n, far)
+    e_hi = np.full(n, -far)
+    for i in range(len(seg)):
+        e_lo[seg[i]] = min(e_lo[seg[i]], major[i])
+        e_hi[seg[i]] = max(e_hi[seg[i]], major[i])
+    base = np.zeros(n + 1, np.int64)
+    for s in range(n):
+        base[s + 1] = base[s] + (e_hi[s] - e_lo[s] + 3 if e_hi[s] >= e_lo[s] else 0)
+    slots = base[n]
+    count = np.zeros(slots, np.int64)
+    lo = np.full(slots, far)
+    hi = np.full(slots, -far)
+    used = np.zeros(slots, np.bool_)
+    every = np.ones(slots, np.bool_)
+    slot_of = np.empty(len(seg), np.int64)
+    for i in range(len(seg)):
+        k = base[seg[i]] + major[i] - e_lo[seg[i]] + 1
+        slot_of[i] = k
+        count[k] += 1
+        lo[k] = min(lo[k], minor[i])
+        hi[k] = max(hi[k], minor[i])
+        used[k] |= use[i]
+        every[k] &= use[i]
+    slot_group = np.full(slots, -1)
+    groups = 0
+    for k in range(slots):
+        if count[k]:
+            slot_group[k] = groups
+            groups += 1
+    g_slot = np.empty(groups, np.int64)
+    g_seg = np.empty(groups, np.int64)
+    for s in range(n):
+        for k in range(base[s], base[s + 1]):
+            if slot_group[k] >= 0:
+                g_slot[slot_group[k]] = k
+                g_seg[slot_group[k]] = s
+    frag_group = np.empty(len(seg), np.int64)
+    for i in range(len(seg)):
+        frag_group[i] = slot_group[slot_of[i]]
+    return (e_lo, e_hi, base, slot_group, g_slot, g_seg, lo[g_slot], hi[g_slot], used[g_slot], every[g_slot],
+            frag_group)
+
+
+@njit(cache=True)
+def pairs_among(seg, pid, key_seg, key_pid, key_kept, n_pixels):
+    """For each (segment seg, pixel pid < n_pixels): whether a kept row of (key_seg, key_pid) holds the same pair;
+    both sorted by segment. One segment at a time, its kept pixels are marked in a pixel array."""
+    _check_sorted(seg)
+    _check_sorted(key_seg)
+    mark = np.zeros(n_pixels, np.bool_)
+    out = np.zeros(len(seg), np.bool_)
+    j = 0
+    i = 0
+    while i < len(seg):
+        s = seg[i]
+        i_end = _segment_end(seg, i)
+        while j < len(key_seg) and key_seg[j] < s:
+            j += 1
+        j_end = _segment_end(key_seg, j) if j < len(key_seg) and key_seg[j] == s else j
+        for k in range(j, j_end):
+            if key_kept[k]:
+                mark[key_pid[k]] = True
+        for q in range(i, i_end):
+            out[q] = mark[pid[q]]
+        for k in range(j, j_end):
+            mark[key_pid[k]] = False
+        i = i_end
+    return out

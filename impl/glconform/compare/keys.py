@@ -12,16 +12,3 @@ def unique(keys: np.ndarray) -> np.ndarray:
     if len(s) < 2:
         return s
     return s[np.r_[True, s[1:] != s[:-1]]]
-
-
-def lookup(keys: np.ndarray, query: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(found, position) of each query in sorted keys."""
-    if len(keys) == 0:
-        return np.zeros(len(query), bool), np.zeros(len(query), np.int64)
-    pos = np.clip(np.searchsorted(keys, query), 0, len(keys) - 1)
-    return keys[pos] == query, pos
-
-
-def member(query: np.ndarray, keys: np.ndarray) -> np.ndarray:
-    """np.isin(query, keys) for integer keys, by binary search in the sorted keys."""
-    return lookup(np.sort(keys), query)[0]

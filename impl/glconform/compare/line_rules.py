@@ -28,7 +28,7 @@ import numpy as np
 
 from ..reference.geometry import Primitives
 from ..scene import Scene
-from .keys import lookup, member, unique
+from .keys import unique
 from .pixels import PixelFacts
 from .verdict import Finding
 
@@ -145,24 +145,21 @@ class LineContext:
         return ((int(draw[i]), int(primitive[i])),)
 
 
-def _reduce(keys: np.ndarray, values: np.ndarray, op) -> tuple[np.ndarray, np.ndarray]:
-    """Per distinct key (keys sorted): (key, op.reduceat of values)."""
-    if len(keys) == 0:
-        return keys, values
-    starts = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]])
-    return keys[starts], op.reduceat(values, starts)
-
-
 @dataclass
 class ExpectedGroups:
-    """The diamond-exit fragments per (segment, major coordinate): the column (row) groups rule 1 corresponds."""
-    keys: np.ndarray      # sorted (segment, major) keys
+    """The diamond-exit fragments per (segment, major coordinate): the column (row) groups rule 1 corresponds, in
+    the order of those keys. Each segment's groups sit in a dense range of slots, one per major coordinate from one
+    before its fragments' lowest to one after their highest, so a (segment, major) lookup is an index (slots)."""
     lo: np.ndarray        # minor span of the group
     hi: np.ndarray
     used: np.ndarray      # the group holds a counted fragment (in the viewport and the region)
     whole: np.ndarray     # every fragment of the group is counted, one unit inside the viewport in the minor axis
     g_seg: np.ndarray
     g_major: np.ndarray
+    g_slot: np.ndarray
+    slot_group: np.ndarray  # (slots,) the group in each slot, -1 where none
+    base: np.ndarray      # (n + 1,) each segment's first slot
+    frag_group: np.ndarray  # per diamond-exit fragment: its group
     has_e: np.ndarray     # (n,) the segment has diamond-exit fragments
     e_lo: np.ndarray      # (n,) first and last major coordinate of all its fragments
     e_hi: np.ndarray
@@ -177,35 +174,49 @@ class ExpectedGroups:
         n, W, H = ctx.n_seg, ctx.W, ctx.H
         seg, xy = ctx.seg_e, ctx.xy_e
         major, minor = ctx.major(seg, xy)
-        raw = seg * _KEY + major + _OFF
-        order = np.argsort(raw, kind="stable")
-        keys, lo = _reduce(raw[order], minor[order], np.minimum)
-        _, hi = _reduce(raw[order], minor[order], np.maximum)
-        _, used = _reduce(raw[order], ctx.use_e[order].astype(np.int64), np.maximum)
-        _, all_used = _reduce(raw[order], ctx.use_e[order].astype(np.int64), np.minimum)
-        g_seg = keys // _KEY
-        g_major = keys - g_seg * _KEY - _OFF
-        # segments without (counted) fragments get an empty range far outside the guard band
-        big, small = _OFF, -_OFF
-        e_lo, e_hi = np.full(n, big), np.full(n, small)
-        np.minimum.at(e_lo, seg, major)
-        np.maximum.at(e_hi, seg, major)
-        used = used.astype(bool)
-        used_keys = keys[used]
-        inner = used & lookup(used_keys, keys - 1)[0] & lookup(used_keys, keys + 1)[0]
-        inner_e = ctx.use_e & inner[np.searchsorted(keys, raw)] if len(keys) else ctx.use_e
+        from . import kernels  # numba: imported on first use, not with the package
+        # segments without fragments get an empty range far outside the guard band
+        e_lo, e_hi, base, slot_group, g_slot, g_seg, lo, hi, used, every, frag_group = kernels.column_groups(
+            seg, major, minor, ctx.use_e, n, _OFF)
+        g_major = g_slot - base[g_seg] + e_lo[g_seg] - 1
+        used_slot = np.zeros(len(slot_group), bool)  # the slots either side of a segment's groups hold none
+        used_slot[g_slot] = used
+        inner = used & used_slot[g_slot - 1] & used_slot[g_slot + 1]
+        inner_e = ctx.use_e & inner[frag_group]
         ends = np.floor(ctx.lines.vertices / ctx.s).astype(np.int64)
         size = np.where(ctx.x_major[g_seg], H, W)
-        whole = (all_used > 0) & (lo >= 1) & (hi <= size - 2)
-        return cls(keys, lo, hi, used, whole, g_seg, g_major, np.bincount(seg, minlength=n) > 0, e_lo, e_hi,
-                   inner, inner_e, ends, np.searchsorted(seg, np.arange(n + 1)))
+        whole = every & (lo >= 1) & (hi <= size - 2)
+        return cls(lo, hi, used, whole, g_seg, g_major, g_slot, slot_group, base, frag_group,
+                   np.bincount(seg, minlength=n) > 0, e_lo, e_hi, inner, inner_e, ends,
+                   np.searchsorted(seg, np.arange(n + 1)))
+
+    def slots(self, seg: np.ndarray, major: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(in the segment's range, slot) of each (segment, major coordinate); slot 0 outside."""
+        offset = major - self.e_lo[seg] + 1
+        inside = (offset >= 0) & (offset < self.base[seg + 1] - self.base[seg])
+        return inside, np.where(inside, self.base[seg] + offset, 0)
+
+    def slot_of_fragment(self) -> np.ndarray:
+        """The slot of each diamond-exit fragment's group."""
+        return self.g_slot[self.frag_group]
 
     def group(self, seg: np.ndarray, major: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(exists, lo, hi) of the group of each (segment, major coordinate)."""
-        found, pos = lookup(self.keys, seg * _KEY + major + _OFF)
-        if len(self.keys) == 0:
-            return found, pos, pos
+        if len(self.lo) == 0:
+            zero = np.zeros(len(seg), np.int64)
+            return np.zeros(len(seg), bool), zero, zero
+        inside, slot = self.slots(seg, major)
+        pos = np.where(inside, self.slot_group[slot], -1)
+        found = pos >= 0
+        pos = np.maximum(pos, 0)
         return found, self.lo[pos], self.hi[pos]
+
+    def marked(self, seg: np.ndarray, major: np.ndarray) -> np.ndarray:
+        """(slots,) bool: the slots of the (segment, major coordinate) pairs that fall in their segment's range."""
+        out = np.zeros(len(self.slot_group), bool)
+        inside, slot = self.slots(seg, major)
+        out[slot[inside]] = True
+        return out
 
 
 def fits_segment(ctx: LineContext, seg: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -238,7 +249,9 @@ def _correspond(ctx: LineContext, seg, xy, m, n) -> _Correspondence:
     g = ctx.groups
     may_xy = np.stack([ctx.may_pid % ctx.W, ctx.may_pid // ctx.W], axis=1)
     may_m, _ = ctx.major(ctx.may_seg, may_xy)
-    fill, fill_count = np.unique(ctx.may_seg * _KEY + may_m + _OFF, return_counts=True)
+    # the fragments that may be read as each slot's (only the slots of the groups, one unit either side, are read)
+    inside, slot = g.slots(ctx.may_seg, may_m)
+    fill_count = np.bincount(slot[inside], minlength=len(g.slot_group))
     inner_g = g.inner
     # a wide line's column holds exactly w fragments (14.5.2.1); checked where a one-unit shift stays in view
     need = np.where(g.whole, ctx.width, 1)
@@ -251,8 +264,7 @@ def _correspond(ctx: LineContext, seg, xy, m, n) -> _Correspondence:
         ok_in = found & (n >= lo - 1) & (n <= hi + 1)
         past = ~found & ((m - d == g.e_hi[seg] + 1) | (m - d == g.e_lo[seg] - 1) | ~g.has_e[seg])
         bad_a = ~(ok_in | (past & ends_ok))
-        has, pos = lookup(fill, g.keys + d)
-        bad_g = inner_g & ~(has & (fill_count[pos] >= need)) if len(fill) else inner_g
+        bad_g = inner_g & ~(fill_count[g.g_slot + d] >= need)
         score = np.bincount(seg[bad_a], minlength=ctx.n_seg) + np.bincount(g.g_seg[bad_g], minlength=ctx.n_seg)
         results.append((score, bad_a, bad_g))
     best = np.argmin(np.stack([r[0] for r in results]), axis=0)
@@ -270,9 +282,7 @@ def rule1_correspondence(ctx: LineContext) -> list[Finding]:
     m, n = ctx.major(seg, xy)
     corr = _correspond(ctx, seg, xy, m, n)
     g = ctx.groups
-    e_major, _ = ctx.major(ctx.seg_e, ctx.xy_e)
-    bad_keys = g.keys[corr.bad_g]
-    e_missing = ctx.use_e & lookup(bad_keys, ctx.seg_e * _KEY + e_major + _OFF)[0]
+    e_missing = ctx.use_e & corr.bad_g[g.frag_group]
     blamed = np.zeros(ctx.n_seg, bool)
     blamed[seg[corr.bad_a]] = True
     blamed[ctx.seg_e[e_missing]] = True
@@ -284,10 +294,9 @@ def rule1_correspondence(ctx: LineContext) -> list[Finding]:
     miss = np.flatnonzero(e_missing & loop[ctx.seg_e])
     with_sel = np.zeros(ctx.n_seg, bool)
     with_sel[seg[sel]] = True
-    shifted = unique(seg[sel] * _KEY + m[sel] - corr.offset[seg[sel]] + _OFF)
-    e_key = ctx.seg_e * _KEY + e_major + _OFF
-    near = with_sel[ctx.seg_e] & (lookup(shifted, e_key - 1)[0] | lookup(shifted, e_key)[0]
-                                  | lookup(shifted, e_key + 1)[0])
+    shifted = g.marked(seg[sel], m[sel] - corr.offset[seg[sel]])
+    e_slot = g.slot_of_fragment()
+    near = with_sel[ctx.seg_e] & (shifted[e_slot - 1] | shifted[e_slot] | shifted[e_slot + 1])
     near_rows = np.flatnonzero(near)
     ctx.mark(pid[sel])
     ctx.mark(ctx.pid_e[near_rows[ctx.use_e[near_rows]]])
@@ -345,9 +354,10 @@ def _unmatched(ctx: LineContext) -> tuple[np.ndarray, np.ndarray]:
     diamond-exit fragments, and the counted diamond-exit fragment is not one of the segment's produced ones
     (computed once for every segment)."""
     if ctx.unmatched is None:
-        a_key = ctx.a_seg * ctx.N + ctx.a_pid
-        e_key = ctx.seg_e * ctx.N + ctx.pid_e
-        ctx.unmatched = (~member(a_key, e_key[ctx.use_e]), ctx.use_e & ~member(e_key, a_key))
+        from . import kernels  # numba: imported on first use, not with the package
+        produced = np.ones(len(ctx.a_seg), bool)
+        ctx.unmatched = (~kernels.pairs_among(ctx.a_seg, ctx.a_pid, ctx.seg_e, ctx.pid_e, ctx.use_e, ctx.N),
+                         ctx.use_e & ~kernels.pairs_among(ctx.seg_e, ctx.pid_e, ctx.a_seg, ctx.a_pid, produced, ctx.N))
     return ctx.unmatched
 
 
@@ -422,8 +432,8 @@ def rule3_columns(ctx: LineContext) -> list[Finding]:
     if not len(crowded_keys):
         return findings
     crowded_row = per_key[where.reshape(-1)] > ctx.width
-    e_crowded = lookup(crowded_keys, ctx.seg_e * _KEY + ctx.major(ctx.seg_e, ctx.xy_e)[0] + _OFF)[0]
     key_seg = crowded_keys // _KEY
+    e_crowded = ctx.groups.marked(key_seg, crowded_keys - key_seg * _KEY - _OFF)[ctx.groups.slot_of_fragment()]
     key_bounds = np.searchsorted(key_seg, np.arange(ctx.n_seg + 1))
     loop = np.zeros(ctx.n_seg, bool)
     loop[ctx.touched[np.diff(key_bounds)[ctx.touched] > 0]] = True

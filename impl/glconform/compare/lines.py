@@ -249,7 +249,8 @@ def _assign(ctx: LineContext, cand: _Candidates, count_a: np.ndarray) -> None:
         spare &= _spare_hits(ctx, a_seg, a_pid, a_hits, end, cand, spare)
     ctx.may_seg = np.concatenate([a_seg, cand.seg[spare]])
     ctx.may_pid = np.concatenate([a_pid, cand.pid[spare]])
-    ao = np.argsort(a_seg, kind="stable")
+    from . import kernels  # numba: imported on first use, not with the package
+    ao = kernels.stable_order(a_seg)
     ctx.a_seg, ctx.a_pid, ctx.a_hits = a_seg[ao], a_pid[ao], a_hits[ao]
     ctx.a_fit, ctx.a_movable, ctx.a_kept = a_fit[ao], a_movable[ao], a_kept[ao]
     ctx.a_bounds = np.searchsorted(ctx.a_seg, np.arange(ctx.n_seg + 1))
