@@ -114,12 +114,15 @@ def stable_order(keys):
 
 
 @njit(cache=True)
-def _segment_end(seg, start):
-    # the end of the run of seg[start]'s rows (seg sorted)
-    end = start
-    while end < len(seg) and seg[end] == seg[start]:
-        end += 1
-    return end
+def _rows_of(seg, start, s):
+    """[a, b): the rows of segment s in seg (sorted by segment), searched from row `start` on."""
+    a = start
+    while a < len(seg) and seg[a] < s:
+        a += 1
+    b = a
+    while b < len(seg) and seg[b] == s:
+        b += 1
+    return a, b
 
 
 @njit(cache=True)
@@ -148,13 +151,11 @@ def candidate_order(cs, cp, cd, exp_pid, exp_seg, exp_inner, n_pixels):
     i = 0
     while i < n:
         s = cs[i]
-        while j < len(exp_seg) and exp_seg[j] < s:
-            j += 1
-        j_end = _segment_end(exp_seg, j) if j < len(exp_seg) and exp_seg[j] == s else j
+        j, j_end = _rows_of(exp_seg, j, s)
         for e in range(j, j_end):
             if mark[exp_pid[e]] < 0:
                 mark[exp_pid[e]] = e
-        i_end = _segment_end(cs, i)
+        i_end = _rows_of(cs, i, s)[1]
         for q in range(i, i_end):
             e = mark[cp[q]]
             if e >= 0:
@@ -201,7 +202,7 @@ def fits_near(seg, x, y, frag_seg, frag_x, frag_y, has_frag, ends, width, height
     i = 0
     while i < len(seg):
         s = seg[i]
-        i_end = _segment_end(seg, i)
+        i_end = _rows_of(seg, i, s)[1]
         if not has_frag[s]:
             for q in range(i, i_end):
                 for k in range(2):
@@ -209,9 +210,7 @@ def fits_near(seg, x, y, frag_seg, frag_x, frag_y, has_frag, ends, width, height
                         out[q] = True
             i = i_end
             continue
-        while j < len(frag_seg) and frag_seg[j] < s:
-            j += 1
-        j_end = _segment_end(frag_seg, j) if j < len(frag_seg) and frag_seg[j] == s else j
+        j, j_end = _rows_of(frag_seg, j, s)
         for f in range(j, j_end):
             if -1 <= frag_x[f] <= width and -1 <= frag_y[f] <= height:
                 grid[(frag_y[f] + 1) * W2 + frag_x[f] + 1] = True
@@ -348,10 +347,8 @@ def pairs_among(seg, pid, key_seg, key_pid, key_kept, n_pixels):
     i = 0
     while i < len(seg):
         s = seg[i]
-        i_end = _segment_end(seg, i)
-        while j < len(key_seg) and key_seg[j] < s:
-            j += 1
-        j_end = _segment_end(key_seg, j) if j < len(key_seg) and key_seg[j] == s else j
+        i_end = _rows_of(seg, i, s)[1]
+        j, j_end = _rows_of(key_seg, j, s)
         for k in range(j, j_end):
             if key_kept[k]:
                 mark[key_pid[k]] = True
