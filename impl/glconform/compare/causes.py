@@ -23,7 +23,7 @@ from ..reference import render
 from ..reference.triangles import TIE_RULES
 from ..scene import Draw, Scene
 from ..scene.model import LINE_MODES
-from .pixels import PixelFacts
+from .pixels import PixelFacts, packed_rgba8, rgba8_difference
 from .verdict import CATEGORY_INDEX, Finding, Tolerance
 
 # An alternative explains the pixels to explain where it changes the reference when it accounts for at least this
@@ -239,18 +239,25 @@ class _Case:
 def _evidence(case: _Case, alt: Alternative, image: np.ndarray, base: np.ndarray) -> tuple[int, np.ndarray] | None:
     """(score, pixels explained) when the alternative explains the case, else None."""
     H, W = image.shape[:2]
-    changed = np.any(image != base, axis=2)
-    candidate = np.where(changed[:, :, None], image, case.expected)
+    # per pixel, only where the alternative changes the reference (the candidate is the expected image elsewhere)
+    image4, expected4 = image.reshape(-1, 4), case.expected.reshape(-1, 4)
+    changed = packed_rgba8(image4) != packed_rgba8(base.reshape(-1, 4))
+    at = np.flatnonzero(changed)
     # evidence only where the mistake changes the reference by more than the gates could blur; the mistake
     # answers for the pixels it changes (and their edges): failing pixels elsewhere keep their categories, so a
     # second defect (edge walking's coverage beside its affine colours) stays visible
-    distinct = np.abs(candidate.astype(np.int16) - case.expected).max(axis=2) > case.tolerance.shading_lsb
-    zone = _grow(distinct).reshape(-1) & case.target
+    distinct = np.zeros(H * W, bool)
+    distinct[at] = rgba8_difference(image4[at], expected4[at]) > case.tolerance.shading_lsb
+    zone = _grow(distinct.reshape(H, W)).reshape(-1) & case.target
     # the full comparison is the costly step: skip it where the alternative's colours do not even come near the
     # backend's on most of the pixels it should explain (a pixel explained as an allowed deviation is rare)
-    near = np.abs(candidate.astype(np.int16) - case.actual).max(axis=2).reshape(-1) <= case.limit
-    if (near & zone).sum() < 0.5 * zone.sum() or not zone.any():
+    z = np.flatnonzero(zone)
+    colours = np.where(changed[z, None], image4[z], expected4[z])
+    near = rgba8_difference(colours, case.actual.reshape(-1, 4)[z]) <= case.limit[z]
+    if not len(z) or near.sum() < 0.5 * len(z):
         return None
+    candidate = case.expected.copy()
+    candidate.reshape(-1, 4)[at] = image4[at]
     inner = case.judge(alt.scene, candidate, case.actual, case.tolerance, case.subpixel_bits, case.reference_bits,
                        flip="never", causes=False)
     icats = inner.category_map.reshape(-1)
@@ -259,7 +266,7 @@ def _evidence(case: _Case, alt: Alternative, image: np.ndarray, base: np.ndarray
     # a credited pixel counts only when it matches with no deviation around it: a line moved by an allowed step
     # off a crossing also leaves the crossing with one fragment, and then its neighbours differ
     clean = ~_grow((~ok).reshape(H, W)).reshape(-1)
-    explained = ((case.failing & (ok | allowed)) | (case.credited & ok & clean)) & distinct.reshape(-1)
+    explained = ((case.failing & (ok | allowed)) | (case.credited & ok & clean)) & distinct
     broken = np.isin(icats, case.failing_ids) & ~case.target
     explained &= zone
     n_zone, n_explained, n_broken = int(zone.sum()), int(explained.sum()), int(broken.sum())

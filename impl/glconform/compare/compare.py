@@ -23,7 +23,7 @@ from . import shading
 from .causes import explain_causes
 from .coverage import classify_triangles, triangle_edges
 from .lines import classify_lines
-from .pixels import LineRaster, PixelFacts, TriangleRaster, pixel_facts, reference_coverage
+from .pixels import LineRaster, PixelFacts, TriangleRaster, channel_max, pixel_facts, reference_coverage
 from .proximity import near_any
 from .tolerance import default_tolerance, tie_band
 from .verdict import (CATEGORIES, CATEGORY_INDEX, CAUSE_CATEGORIES, FAIL, PASS, PASS_ALLOWED, Finding, PixelReport,
@@ -271,7 +271,7 @@ def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: T
         candidates[asked[near_any(asked, p0, p1, INTERIOR_MARGIN_PX, W, H)]] = False
     limits = shading.bounds(scene, facts.expected, tolerance, reference_bits, subpixel_bits, allowance,
                             np.flatnonzero(candidates), raster, (lines, tris, layout), line_raster)  # where asked
-    outside = shading.excess(facts.actual, limits).max(axis=1)
+    outside = channel_max(shading.excess(facts.actual, limits))
     over_rows = shading.gate(facts.actual, limits)
     over_ids = limits.ids[over_rows]
     cats[over_ids] = CATEGORY_INDEX["shading"]

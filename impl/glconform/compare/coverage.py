@@ -28,7 +28,7 @@ from ..reference.framebuffer import to_unorm8
 from ..reference.geometry import AttributeLayout, Primitives
 from ..scene import Scene
 from .keys import unique
-from .pixels import PixelFacts, TriangleRaster, hit_counts
+from .pixels import PixelFacts, TriangleRaster, channel_max, hit_counts
 from .proximity import box_pairs, near_any, near_points
 from .verdict import Finding
 
@@ -169,10 +169,10 @@ def _other_fragments(pids: np.ndarray, in_band: np.ndarray, facts: PixelFacts, t
         sp, sc = pid[sel], c[sel]
         starts = np.flatnonzero(np.r_[True, sp[1:] != sp[:-1]])  # pairs are sorted by pixel
         count = np.diff(np.r_[starts, len(sp)])
-        spread = (np.maximum.reduceat(sc, starts) - np.minimum.reduceat(sc, starts)).max(axis=1)
+        spread = channel_max(np.maximum.reduceat(sc, starts) - np.minimum.reduceat(sc, starts))
         hit[sp[starts][(count >= 2) & (spread > shading_lsb)]] = True
-    to_actual = np.abs(c - facts.actual[pid]).max(axis=1)
-    to_expected = np.abs(c - facts.expected[pid]).max(axis=1)
+    to_actual = channel_max(np.abs(c - facts.actual[pid]))
+    to_expected = channel_max(np.abs(c - facts.expected[pid]))
     # the steepest neighbour bounds how far continuous shading can stray across NEIGHBOUR_PX (the triangle that
     # holds the pixel in the reference is one of them)
     grad = _gradient(tris, colours)[tri]
@@ -193,7 +193,7 @@ def _gradient(tris: Primitives, colours: np.ndarray) -> np.ndarray:
     inv = np.stack([np.stack([e[:, 1, 1], -e[:, 0, 1]], axis=1),
                     np.stack([-e[:, 1, 0], e[:, 0, 0]], axis=1)], axis=1) / safe[:, None, None]
     g = np.einsum("nij,njc->nic", inv, dc)                                 # (n, 2, 4): d colour / dx, dy
-    return np.where(det == 0, 0.0, np.hypot(g[:, 0], g[:, 1]).max(axis=1))
+    return np.where(det == 0, 0.0, channel_max(np.hypot(g[:, 0], g[:, 1])))
 
 
 def _finding(category: str, pids: np.ndarray, width: int, message: str) -> Finding:
@@ -270,8 +270,8 @@ def _additive_hits(pids: np.ndarray, facts: PixelFacts, tris: Primitives, colour
     k = c.shape[1]
     e, a, clear = facts.expected[pid, :k], facts.actual[pid, :k], facts.clear[:k]
     gate = 2 * shading_lsb  # two fragments' rounding
-    more = (np.abs(np.minimum(e + c, 255) - a).max(axis=1) <= gate) & (c.max(axis=1) > gate)
-    fewer = (np.abs(np.maximum(e - c, clear) - a).max(axis=1) <= gate) & (c.max(axis=1) > gate)
+    more = (channel_max(np.abs(np.minimum(e + c, 255) - a)) <= gate) & (channel_max(c) > gate)
+    fewer = (channel_max(np.abs(np.maximum(e - c, clear) - a)) <= gate) & (channel_max(c) > gate)
     N = facts.width * facts.height
     gap, double = np.zeros(N, bool), np.zeros(N, bool)
     gap[pid[fewer & ~more]] = True
@@ -288,7 +288,7 @@ def _beneath(pids: np.ndarray, facts: PixelFacts, tris: Primitives, colours: np.
     if colours is None or len(pids) == 0:
         return out
     pid, c, pair = _pair_colours(pids, facts, tris, colours, band, raster, sharing)
-    shows = np.abs(c - facts.actual[pid, :c.shape[1]]).max(axis=1) <= shading_lsb
+    shows = channel_max(np.abs(c - facts.actual[pid, :c.shape[1]])) <= shading_lsb
     N = facts.width * facts.height
     other = np.zeros(N, bool)
     own = np.zeros(N, bool)

@@ -34,7 +34,7 @@ from . import line_rules
 from .line_rules import ALLOWED, VIOLATION  # noqa: F401 (the line categories, re-exported)
 from .line_rules import ExpectedGroups, LineContext, fits_segment
 from .keys import unique
-from .pixels import LineRaster, PixelFacts, hit_counts
+from .pixels import LineRaster, PixelFacts, channel_max, hit_counts
 from .proximity import near_points, segment_neighbourhood, segments_near_segments
 from .verdict import Finding
 
@@ -73,7 +73,7 @@ def _gradient(lines: Primitives, layout: AttributeLayout, seg: np.ndarray, s: fl
         return np.zeros(len(seg))
     c = lines.attributes[seg][:, :, layout.FRONT]
     length = np.hypot(*((lines.vertices[seg, 1] - lines.vertices[seg, 0]) / s).T)
-    return np.abs(c[:, 1] - c[:, 0]).max(axis=1) * 255.0 / np.maximum(length, 1.0)
+    return channel_max(np.abs(c[:, 1] - c[:, 0])) * 255.0 / np.maximum(length, 1.0)
 
 
 @dataclass
@@ -207,7 +207,7 @@ def _line_differences(ctx: LineContext, cand: _Candidates, relevant, count_e, co
         if len(fp):
             starts = np.flatnonzero(np.r_[True, fp[1:] != fp[:-1]])
             spread = np.zeros(ctx.N, np.int64)
-            spread[fp[starts]] = (np.maximum.reduceat(fc, starts) - np.minimum.reduceat(fc, starts)).max(axis=1)
+            spread[fp[starts]] = channel_max(np.maximum.reduceat(fc, starts) - np.minimum.reduceat(fc, starts))
             line_diff |= beyond & (spread > shading_lsb)
     return line_diff
 

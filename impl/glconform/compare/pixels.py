@@ -114,6 +114,20 @@ class LineRaster:
         return xy[(xy[:, 0] >= 0) & (xy[:, 0] < self.width) & (xy[:, 1] >= 0) & (xy[:, 1] < self.height)]
 
 
+def channel_max(values: np.ndarray) -> np.ndarray:
+    """(k, c) -> (k,): the largest of each row's channels (values.max(axis=1), without numpy's slow reduction over
+    a short last axis)."""
+    out = values[:, 0].copy()
+    for c in range(1, values.shape[1]):
+        np.maximum(out, values[:, c], out=out)
+    return out
+
+
+def rgba8_difference(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(k,): the largest per-channel |a - b| of RGBA8 rows ((k, 4) uint8), without widening."""
+    return channel_max(np.maximum(a, b) - np.minimum(a, b))
+
+
 def clear_rgba8(scene: Scene) -> np.ndarray:
     return to_unorm8(np.asarray(scene.clear_color, dtype=np.float64))
 
@@ -192,8 +206,7 @@ def pixel_facts(scene: Scene, expected: np.ndarray, actual: np.ndarray, alpha_bi
     # the difference where the pixels differ at all (one word compare per pixel), else 0
     at = np.flatnonzero(packed_rgba8(e8) != packed_rgba8(a8))
     diff = np.zeros(len(e8), np.int16)
-    e, a = e8[at], a8[at]
-    diff[at] = (np.maximum(e, a) - np.minimum(e, a)).max(axis=1)
+    diff[at] = rgba8_difference(e8[at], a8[at])
     return PixelFacts(width=scene.width, height=scene.height, clear=clear, expected=e8.astype(np.int16),
                       actual=a8.astype(np.int16), diff=diff, covered_e=covered_e, covered_a=covered_a,
                       additive=scene.blend == "additive", alpha_compared=channels == 4)
