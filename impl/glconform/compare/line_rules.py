@@ -256,8 +256,9 @@ def _correspond(ctx: LineContext, seg, xy, m, n) -> _Correspondence:
     # a wide line's column holds exactly w fragments (14.5.2.1); checked where a one-unit shift stays in view
     need = np.where(g.whole, ctx.width, 1)
     # an extra fragment corresponds to an end fragment; without diamond-exit fragments, to an endpoint pixel
-    ends_ok = (_near_group(g, seg, m, n, g.e_hi[seg]) | _near_group(g, seg, m, n, g.e_lo[seg])
-               | (~g.has_e[seg] & np.all(np.abs(xy[:, None, :] - g.ends[seg]) <= 1, axis=2).any(axis=1)))
+    ends_ok = _near_group(g, seg, m, n, g.e_hi[seg]) | _near_group(g, seg, m, n, g.e_lo[seg])
+    bare = np.flatnonzero(~g.has_e[seg])
+    ends_ok[bare] = np.all(np.abs(xy[bare, None, :] - g.ends[seg[bare]]) <= 1, axis=2).any(axis=1)
     results = []
     for d in OFFSETS:
         found, lo, hi = g.group(seg, m - d)
