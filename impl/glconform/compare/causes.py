@@ -23,7 +23,7 @@ from ..reference import render
 from ..reference.triangles import TIE_RULES
 from ..scene import Draw, Scene
 from ..scene.model import LINE_MODES
-from .pixels import PixelFacts, packed_rgba8, rgba8_difference
+from .pixels import PixelFacts, category_mask, packed_rgba8, rgba8_difference
 from .verdict import CATEGORY_INDEX, Finding, Tolerance
 
 # An alternative explains the pixels to explain where it changes the reference when it accounts for at least this
@@ -262,12 +262,12 @@ def _evidence(case: _Case, alt: Alternative, image: np.ndarray, base: np.ndarray
                        flip="never", causes=False)
     icats = inner.category_map.reshape(-1)
     ok = icats == CATEGORY_INDEX["match"]
-    allowed = np.isin(icats, case.allowed_ids)
+    allowed = category_mask(icats, case.allowed_ids)
     # a credited pixel counts only when it matches with no deviation around it: a line moved by an allowed step
     # off a crossing also leaves the crossing with one fragment, and then its neighbours differ
     clean = ~_grow((~ok).reshape(H, W)).reshape(-1)
     explained = ((case.failing & (ok | allowed)) | (case.credited & ok & clean)) & distinct
-    broken = np.isin(icats, case.failing_ids) & ~case.target
+    broken = category_mask(icats, case.failing_ids) & ~case.target
     explained &= zone
     n_zone, n_explained, n_broken = int(zone.sum()), int(explained.sum()), int(broken.sum())
     if not n_zone or n_explained < EXPLAINED_FRACTION * n_zone or n_broken > (1 - EXPLAINED_FRACTION) * n_zone:
@@ -303,9 +303,9 @@ def explain_causes(scene: Scene, expected: np.ndarray, actual: np.ndarray, facts
     allowed_categories: its categories that fail a scene and those that are allowed deviations."""
     failing_ids = [CATEGORY_INDEX[c] for c in failing_categories]
     allowed_ids = [CATEGORY_INDEX[c] for c in allowed_categories]
-    credited = (np.isin(cats, allowed_ids) & facts.covered_e & facts.covered_a
+    credited = (category_mask(cats, allowed_ids) & facts.covered_e & facts.covered_a
                 & (facts.diff > tolerance.shading_lsb + np.floor(allowance)))
-    case = _Case(expected, actual, np.isin(cats, failing_ids), credited, failing_ids, allowed_ids, tolerance,
+    case = _Case(expected, actual, category_mask(cats, failing_ids), credited, failing_ids, allowed_ids, tolerance,
                  subpixel_bits, reference_bits, judge, tolerance.shading_lsb + np.floor(allowance))
     if not case.failing.any():  # a cause names why a scene fails; it never fails an image the rules accept
         return None

@@ -23,7 +23,8 @@ from . import shading
 from .causes import explain_causes
 from .coverage import classify_triangles, triangle_edges
 from .lines import classify_lines
-from .pixels import LineRaster, PixelFacts, TriangleRaster, channel_max, pixel_facts, reference_coverage
+from .pixels import (LineRaster, PixelFacts, TriangleRaster, category_mask, channel_max, pixel_facts,
+                     reference_coverage)
 from .proximity import near_any
 from .tolerance import default_tolerance, tie_band
 from .verdict import (CATEGORIES, CATEGORY_INDEX, CAUSE_CATEGORIES, FAIL, PASS, PASS_ALLOWED, Finding, PixelReport,
@@ -108,7 +109,7 @@ def _worst(facts: PixelFacts, cats: np.ndarray, failing: list[str]) -> PixelRepo
     diff = facts.diff
     if not np.any(diff):
         return None
-    pool = np.isin(cats, [CATEGORY_INDEX[c] for c in failing]) if failing else diff > 0
+    pool = category_mask(cats, [CATEGORY_INDEX[c] for c in failing]) if failing else diff > 0
     if not pool.any():
         pool = diff > 0
     p = int(np.argmax(np.where(pool, diff, -1)))

@@ -462,40 +462,61 @@ def rule3_columns(ctx: LineContext) -> list[Finding]:
 def allowed_deviations(ctx: LineContext) -> list[tuple[Finding, np.ndarray]]:
     """Name the allowed deviations of the segments that keep rules 1-3: fragments moved by one unit (rule 1) and
     the count difference (rule 2). Returned with their pixel ids: kept only where no violation claims them."""
-    out = []
-    W = ctx.W
     extra, missing = _unmatched(ctx)
-    deviating = np.union1d(ctx.a_seg[extra], ctx.seg_e[missing])  # the others have nothing to name
-    for i in ctx.touched[np.isin(ctx.touched, deviating)].tolist():
-        if i in ctx.failed:
-            continue
-        mj = 0 if ctx.x_major[i] else 1
-        extra, missing = _extra_missing(ctx, i)
-        _, _, hits = ctx.frags_of(i)
-        total = int(hits.sum())
-        _, e_use, _ = ctx.expected_of(i)
-        want = int(e_use.sum())
-        x_extra = np.stack([extra % W, extra // W], axis=1) if len(extra) else np.zeros((0, 2), np.int64)
-        x_miss = np.stack([missing % W, missing // W], axis=1) if len(missing) else np.zeros((0, 2), np.int64)
-        moved = np.isin(x_extra[:, mj], x_miss[:, mj])
-        lost = np.isin(x_miss[:, mj], x_extra[:, mj])
-        if moved.any():
+    deviating = np.zeros(ctx.n_seg, bool)  # the others have nothing to name
+    deviating[ctx.a_seg[extra]] = True
+    deviating[ctx.seg_e[missing]] = True
+    segments = [i for i in ctx.touched[deviating[ctx.touched]].tolist() if i not in ctx.failed]
+    if not segments:
+        return []
+    # every segment's rows at once (a_* and seg_e are sorted by segment): an extra fragment is moved where its
+    # column (row) holds an omitted one, an omitted one lost to an extra one in its column
+    g = ctx.groups
+    a_xy = np.stack([ctx.a_pid % ctx.W, ctx.a_pid // ctx.W], axis=1)
+    a_major, _ = ctx.major(ctx.a_seg, a_xy)
+    e_major, _ = ctx.major(ctx.seg_e, ctx.xy_e)
+    inside, a_slot = g.slots(ctx.a_seg, a_major)
+    moved = extra & inside
+    moved[moved] = g.marked(ctx.seg_e[missing], e_major[missing])[a_slot[moved]]
+    lost = missing.copy()
+    lost[lost] = g.marked(ctx.a_seg[extra], a_major[extra])[g.slot_of_fragment()[lost]]
+    rows = {name: _DeviationRows(seg[sel], xy[sel], pid[sel], ctx.n_seg)
+            for name, seg, xy, pid, sel in (("moved", ctx.a_seg, a_xy, ctx.a_pid, moved),
+                                            ("extra", ctx.a_seg, a_xy, ctx.a_pid, extra & ~moved),
+                                            ("lost", ctx.seg_e, ctx.xy_e, ctx.pid_e, lost),
+                                            ("omitted", ctx.seg_e, ctx.xy_e, ctx.pid_e, missing & ~lost))}
+    at = np.asarray(segments)
+    total = _per_segment(ctx.a_hits, ctx.a_bounds, at).tolist()
+    want = _per_segment(ctx.use_e, ctx.groups.e_bounds, at).tolist()
+    out = []
+    for k, i in enumerate(segments):
+        n = {name: r.count[i] for name, r in rows.items()}
+        if n["moved"]:
             out.append((Finding(
                 ALLOWED, "rule 1",
-                f"rule 1: {ctx.name(i)}: {int(moved.sum())} fragment(s) moved by one unit from diamond-exit",
-                frag_xy(x_extra[moved]), ctx.prim(i), frag_xy(x_miss[lost])), np.r_[extra[moved], missing[lost]]))
-        if (~moved).any() or (~lost).any():
-            what = []
-            if (~moved).any():
-                what.append(f"{int((~moved).sum())} extra")
-            if (~lost).any():
-                what.append(f"{int((~lost).sum())} omitted")
+                f"rule 1: {ctx.name(i)}: {n['moved']} fragment(s) moved by one unit from diamond-exit",
+                rows["moved"].pixels(i), ctx.prim(i), rows["lost"].pixels(i)),
+                np.r_[rows["moved"].ids(i), rows["lost"].ids(i)]))
+        if n["extra"] or n["omitted"]:
+            what = [f"{n[name]} {name}" for name in ("extra", "omitted") if n[name]]
             out.append((Finding(
                 ALLOWED, "rule 2",
-                f"rule 2: {ctx.name(i)}: {' and '.join(what)} fragment(s): {total} fragments where diamond-exit has "
-                f"{want} (may differ by {ctx.slack})",
-                frag_xy(x_extra[~moved]), ctx.prim(i), frag_xy(x_miss[~lost])), np.r_[extra[~moved], missing[~lost]]))
+                f"rule 2: {ctx.name(i)}: {' and '.join(what)} fragment(s): {total[k]} fragments where diamond-exit "
+                f"has {want[k]} (may differ by {ctx.slack})",
+                rows["extra"].pixels(i), ctx.prim(i), rows["omitted"].pixels(i)),
+                np.r_[rows["extra"].ids(i), rows["omitted"].ids(i)]))
     return out
+
+
+class _DeviationRows(_SegmentRows):
+    """_SegmentRows with every row's pixel id (what a deviation's finding claims)."""
+
+    def __init__(self, seg: np.ndarray, xy: np.ndarray, pid: np.ndarray, n: int):
+        super().__init__(seg, xy, n)
+        self.pid, self.bounds = pid, np.searchsorted(seg, np.arange(n + 1))
+
+    def ids(self, i: int) -> np.ndarray:
+        return self.pid[self.bounds[i]:self.bounds[i + 1]]
 
 
 def joints(ctx: LineContext) -> tuple[np.ndarray, np.ndarray]:

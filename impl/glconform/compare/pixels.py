@@ -114,6 +114,13 @@ class LineRaster:
         return xy[(xy[:, 0] >= 0) & (xy[:, 0] < self.width) & (xy[:, 1] >= 0) & (xy[:, 1] < self.height)]
 
 
+def category_mask(cats: np.ndarray, ids) -> np.ndarray:
+    """np.isin(cats, ids) for a category map (uint8 indices into verdict.CATEGORIES): one table lookup a pixel."""
+    table = np.zeros(256, bool)
+    table[list(ids)] = True
+    return table[cats]
+
+
 def channel_max(values: np.ndarray) -> np.ndarray:
     """(k, c) -> (k,): the largest of each row's channels (values.max(axis=1), without numpy's slow reduction over
     a short last axis)."""
