@@ -1,5 +1,6 @@
-"""The line rules' compiled kernels (compare.kernels) against independent computations written out here: every
-pixel against every segment, a lexicographic sort, every fragment against every pixel."""
+"""The comparator's compiled kernels (compare.kernels) and array helpers against independent computations written
+out here: every pixel against every segment, a lexicographic sort, every fragment against every pixel, numpy's own
+sorts."""
 
 from __future__ import annotations
 
@@ -115,3 +116,13 @@ def test_the_per_segment_kernels_refuse_rows_out_of_segment_order():
                           np.zeros((2, 2, 2), np.int64), 4, 4)
     with pytest.raises(ValueError, match="sorted by segment"):
         kernels.candidate_order(seg, xy, np.zeros(2), np.array([0]), np.array([0]), np.array([True]), 16)
+
+
+def test_unique_rows_is_numpys_unique_over_rows():
+    from glconform.compare.keys import unique_rows
+    rng = np.random.default_rng(7)
+    for rows in (rng.integers(-3, 3, (500, 4)), rng.integers(-10 ** 12, 10 ** 12, (50, 2)), np.zeros((1, 3), np.int64),
+                 np.zeros((0, 4), np.int64)):
+        got, inverse = unique_rows(rows)
+        want, want_inverse = np.unique(rows, axis=0, return_inverse=True)
+        assert np.array_equal(got, want) and np.array_equal(inverse, want_inverse.reshape(-1))

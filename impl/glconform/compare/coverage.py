@@ -27,7 +27,7 @@ import numpy as np
 from ..reference.framebuffer import to_unorm8
 from ..reference.geometry import AttributeLayout, Primitives
 from ..scene import Scene
-from .keys import unique
+from .keys import unique, unique_rows
 from .pixels import PixelFacts, TriangleRaster, channel_max, hit_counts
 from .proximity import box_pairs, near_any, near_points
 from .verdict import Finding
@@ -103,8 +103,7 @@ def mesh_edges(tris: Primitives, bits: int) -> MeshEdges:
     if len(lo) == 0:
         z, e = np.zeros((0, 2)), np.zeros(0, np.int64)
         return MeshEdges(z, z, np.zeros(0, bool), e, e)
-    keys, inv = np.unique(np.concatenate([lo, hi], axis=1), axis=0, return_inverse=True)
-    inv = inv.reshape(-1)
+    keys, inv = unique_rows(np.concatenate([lo, hi], axis=1))
     net = np.bincount(inv, weights=np.where(swap, -1, 1), minlength=len(keys))
     s = float(1 << bits)
     return MeshEdges(keys[:, :2] / s, keys[:, 2:] / s, net == 0, inv, np.repeat(live, 3))

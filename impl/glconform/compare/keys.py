@@ -12,3 +12,17 @@ def unique(keys: np.ndarray) -> np.ndarray:
     if len(s) < 2:
         return s
     return s[np.r_[True, s[1:] != s[:-1]]]
+
+
+def unique_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """np.unique(rows, axis=0, return_inverse=True) of a 2-D integer array (the distinct rows in lexicographic
+    order, and each row's index among them) by one lexsort, without numpy's structured-dtype detour."""
+    rows = np.asarray(rows)
+    if len(rows) == 0:
+        return rows.copy(), np.zeros(0, np.int64)
+    order = np.lexsort(rows.T[::-1])
+    ordered = rows[order]
+    starts = np.r_[True, np.any(ordered[1:] != ordered[:-1], axis=1)]
+    inverse = np.empty(len(rows), np.int64)
+    inverse[order] = np.cumsum(starts) - 1
+    return ordered[starts], inverse

@@ -28,7 +28,7 @@ import numpy as np
 
 from ..reference.geometry import Primitives
 from ..scene import Scene
-from .keys import unique
+from .keys import unique, unique_rows
 from .pixels import PixelFacts
 from .verdict import Finding
 
@@ -526,8 +526,7 @@ def joints(ctx: LineContext) -> tuple[np.ndarray, np.ndarray]:
         return ctx.joints
     n = ctx.n_seg
     v0, v1 = ctx.lines.vertices[:, 0], ctx.lines.vertices[:, 1]
-    pts, inv = np.unique(np.concatenate([v1, v0]), axis=0, return_inverse=True)
-    inv = inv.reshape(-1)
+    _, inv = unique_rows(np.concatenate([v1, v0]))
     end_id, start_id = inv[:n], inv[n:]
     by_start = np.argsort(start_id, kind="stable")
     lo = np.searchsorted(start_id[by_start], end_id, side="left")
