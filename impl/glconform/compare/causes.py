@@ -303,12 +303,13 @@ def explain_causes(scene: Scene, expected: np.ndarray, actual: np.ndarray, facts
     allowed_categories: its categories that fail a scene and those that are allowed deviations."""
     failing_ids = [CATEGORY_INDEX[c] for c in failing_categories]
     allowed_ids = [CATEGORY_INDEX[c] for c in allowed_categories]
-    credited = (category_mask(cats, allowed_ids) & facts.covered_e & facts.covered_a
-                & (facts.diff > tolerance.shading_lsb + np.floor(allowance)))
-    case = _Case(expected, actual, category_mask(cats, failing_ids), credited, failing_ids, allowed_ids, tolerance,
-                 subpixel_bits, reference_bits, judge, tolerance.shading_lsb + np.floor(allowance))
-    if not case.failing.any():  # a cause names why a scene fails; it never fails an image the rules accept
+    failing = category_mask(cats, failing_ids)
+    if not failing.any():  # a cause names why a scene fails; it never fails an image the rules accept
         return None
+    limit = tolerance.shading_lsb + np.floor(allowance)
+    credited = category_mask(cats, allowed_ids) & facts.covered_e & facts.covered_a & (facts.diff > limit)
+    case = _Case(expected, actual, failing, credited, failing_ids, allowed_ids, tolerance, subpixel_bits,
+                 reference_bits, judge, limit)
     candidates = alternatives(scene)
     if not candidates:  # nothing this scene could show: no rendering at all
         return None

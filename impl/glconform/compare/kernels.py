@@ -358,3 +358,80 @@ def pairs_among(seg, pid, key_seg, key_pid, key_kept, n_pixels):
             mark[key_pid[k]] = False
         i = i_end
     return out
+
+
+@njit(cache=True, inline="always")
+def _group_at(s, major, e_lo, base, slot_group):
+    # the group of (segment s, major coordinate) in column_groups' slots, or -1
+    offset = major - e_lo[s] + 1
+    if offset < 0 or offset >= base[s + 1] - base[s]:
+        return -1
+    return slot_group[base[s] + offset]
+
+
+@njit(cache=True, inline="always")
+def _within_group(gi, n, g_lo, g_hi):
+    # minor coordinate n within one unit of group gi's span
+    return gi >= 0 and g_lo[gi] - 1 <= n <= g_hi[gi] + 1
+
+
+@njit(cache=True)
+def correspondence(seg, x, y, m, n, may_seg, may_m, e_lo, e_hi, base, slot_group, g_lo, g_hi, g_slot, g_seg,
+                   inner, need, has_e, ends, offsets):
+    """Rule 1 (line_rules._correspond) for every segment at once: for the produced fragments (segment seg, pixel
+    (x, y), major m, minor n) and the diamond-exit groups of column_groups, under each major-axis offset d of
+    `offsets`, which fragments lie farther than one unit from their corresponding group (none past either end
+    but one, the extra fragment, within one unit of an end group; a segment without diamond-exit fragments: of a
+    pixel holding an endpoint, ends (n, 2, 2)) and which inner groups (`inner`) lack `need` fragments that may
+    be read as theirs (may_seg, may_m) in their shifted column. Per segment the offset with the fewest failures
+    (the first in `offsets` on a tie). Returns (chosen offset index per segment, per fragment and per group
+    whether it fails under that offset)."""
+    n_seg = len(e_lo)
+    fill = np.zeros(len(slot_group), np.int64)
+    for i in range(len(may_seg)):
+        s = may_seg[i]
+        offset = may_m[i] - e_lo[s] + 1
+        if 0 <= offset < base[s + 1] - base[s]:
+            fill[base[s] + offset] += 1
+    rows = len(seg)
+    ends_ok = np.zeros(rows, np.bool_)
+    for i in range(rows):
+        s = seg[i]
+        if has_e[s]:
+            for at in (e_hi[s], e_lo[s]):
+                if abs(m[i] - at) <= 1 and _within_group(_group_at(s, at, e_lo, base, slot_group), n[i], g_lo, g_hi):
+                    ends_ok[i] = True
+        else:
+            for k in range(2):
+                if abs(x[i] - ends[s, k, 0]) <= 1 and abs(y[i] - ends[s, k, 1]) <= 1:
+                    ends_ok[i] = True
+    n_off = len(offsets)
+    bad_a = np.zeros((n_off, rows), np.bool_)
+    bad_g = np.zeros((n_off, len(g_slot)), np.bool_)
+    score = np.zeros((n_off, n_seg), np.int64)
+    for o in range(n_off):
+        d = offsets[o]
+        for i in range(rows):
+            s = seg[i]
+            at = m[i] - d
+            gi = _group_at(s, at, e_lo, base, slot_group)
+            past = gi < 0 and (at == e_hi[s] + 1 or at == e_lo[s] - 1 or not has_e[s])
+            if not (_within_group(gi, n[i], g_lo, g_hi) or (past and ends_ok[i])):
+                bad_a[o, i] = True
+                score[o, s] += 1
+        for gi in range(len(g_slot)):
+            if inner[gi] and not fill[g_slot[gi] + d] >= need[gi]:
+                bad_g[o, gi] = True
+                score[o, g_seg[gi]] += 1
+    best = np.zeros(n_seg, np.int64)
+    for s in range(n_seg):
+        for o in range(1, n_off):
+            if score[o, s] < score[best[s], s]:
+                best[s] = o
+    out_a = np.empty(rows, np.bool_)
+    for i in range(rows):
+        out_a[i] = bad_a[best[seg[i]], i]
+    out_g = np.empty(len(g_slot), np.bool_)
+    for gi in range(len(g_slot)):
+        out_g[gi] = bad_g[best[g_seg[gi]], gi]
+    return best, out_a, out_g

@@ -200,17 +200,6 @@ class ExpectedGroups:
         """The slot of each diamond-exit fragment's group."""
         return self.g_slot[self.frag_group]
 
-    def group(self, seg: np.ndarray, major: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(exists, lo, hi) of the group of each (segment, major coordinate)."""
-        if len(self.lo) == 0:
-            zero = np.zeros(len(seg), np.int64)
-            return np.zeros(len(seg), bool), zero, zero
-        inside, slot = self.slots(seg, major)
-        pos = np.where(inside, self.slot_group[slot], -1)
-        found = pos >= 0
-        pos = np.maximum(pos, 0)
-        return found, self.lo[pos], self.hi[pos]
-
     def marked(self, seg: np.ndarray, major: np.ndarray) -> np.ndarray:
         """(slots,) bool: the slots of the (segment, major coordinate) pairs that fall in their segment's range."""
         out = np.zeros(len(self.slot_group), bool)
@@ -231,12 +220,6 @@ def fits_segment(ctx: LineContext, seg: np.ndarray, x: np.ndarray, y: np.ndarray
                              np.ascontiguousarray(ctx.xy_e[:, 1]), g.has_e, g.ends, ctx.W, ctx.H)
 
 
-def _near_group(g: ExpectedGroups, seg, m, n, at) -> np.ndarray:
-    """Within one unit of the group at major coordinate `at` of each segment."""
-    found, lo, hi = g.group(seg, at)
-    return found & (np.abs(m - at) <= 1) & (n >= lo - 1) & (n <= hi + 1)
-
-
 @dataclass
 class _Correspondence:
     offset: np.ndarray    # (n,) the chosen major-axis offset per segment
@@ -245,34 +228,19 @@ class _Correspondence:
 
 
 def _correspond(ctx: LineContext, seg, xy, m, n) -> _Correspondence:
-    """Rule 1 for every segment at once, under each offset; keep per segment the offset with fewest failures."""
+    """Rule 1 for every segment at once, under each offset; keep per segment the offset with fewest failures
+    (kernels.correspondence: a fragment read by the segment's group one offset over, the groups by the fragments
+    that may be read as theirs)."""
     g = ctx.groups
-    may_xy = np.stack([ctx.may_pid % ctx.W, ctx.may_pid // ctx.W], axis=1)
-    may_m, _ = ctx.major(ctx.may_seg, may_xy)
-    # the fragments that may be read as each slot's (only the slots of the groups, one unit either side, are read)
-    inside, slot = g.slots(ctx.may_seg, may_m)
-    fill_count = np.bincount(slot[inside], minlength=len(g.slot_group))
-    inner_g = g.inner
+    may_m = np.where(ctx.x_major[ctx.may_seg], ctx.may_pid % ctx.W, ctx.may_pid // ctx.W)
     # a wide line's column holds exactly w fragments (14.5.2.1); checked where a one-unit shift stays in view
     need = np.where(g.whole, ctx.width, 1)
-    # an extra fragment corresponds to an end fragment; without diamond-exit fragments, to an endpoint pixel
-    ends_ok = _near_group(g, seg, m, n, g.e_hi[seg]) | _near_group(g, seg, m, n, g.e_lo[seg])
-    bare = np.flatnonzero(~g.has_e[seg])
-    ends_ok[bare] = np.all(np.abs(xy[bare, None, :] - g.ends[seg[bare]]) <= 1, axis=2).any(axis=1)
-    results = []
-    for d in OFFSETS:
-        found, lo, hi = g.group(seg, m - d)
-        ok_in = found & (n >= lo - 1) & (n <= hi + 1)
-        past = ~found & ((m - d == g.e_hi[seg] + 1) | (m - d == g.e_lo[seg] - 1) | ~g.has_e[seg])
-        bad_a = ~(ok_in | (past & ends_ok))
-        bad_g = inner_g & ~(fill_count[g.g_slot + d] >= need)
-        score = np.bincount(seg[bad_a], minlength=ctx.n_seg) + np.bincount(g.g_seg[bad_g], minlength=ctx.n_seg)
-        results.append((score, bad_a, bad_g))
-    best = np.argmin(np.stack([r[0] for r in results]), axis=0)
-    pick_a = best[seg] if len(seg) else np.zeros(0, np.int64)
-    bad_a = np.choose(pick_a, [r[1] for r in results]) if len(seg) else np.zeros(0, bool)
-    bad_g = np.choose(best[g.g_seg], [r[2] for r in results]) if len(g.g_seg) else np.zeros(0, bool)
-    return _Correspondence(np.asarray(OFFSETS)[best], bad_a, bad_g)
+    from . import kernels  # numba: imported on first use, not with the package
+    offsets = np.asarray(OFFSETS, np.int64)
+    best, bad_a, bad_g = kernels.correspondence(
+        seg, np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1]), m, n, ctx.may_seg, may_m, g.e_lo,
+        g.e_hi, g.base, g.slot_group, g.lo, g.hi, g.g_slot, g.g_seg, g.inner, need, g.has_e, g.ends, offsets)
+    return _Correspondence(offsets[best], bad_a, bad_g)
 
 
 def rule1_correspondence(ctx: LineContext) -> list[Finding]:
