@@ -126,3 +126,103 @@ def test_unique_rows_is_numpys_unique_over_rows():
         got, inverse = unique_rows(rows)
         want, want_inverse = np.unique(rows, axis=0, return_inverse=True)
         assert np.array_equal(got, want) and np.array_equal(inverse, want_inverse.reshape(-1))
+
+
+def _sorted_by_segment(rng, n_rows, n_seg, *columns):
+    seg = np.sort(rng.integers(0, n_seg, n_rows))
+    return (seg,) + tuple(c(n_rows) for c in columns)
+
+
+def test_column_groups_are_the_fragments_grouped_by_segment_and_major():
+    rng = np.random.default_rng(8)
+    n_seg = 12  # some segments without fragments
+    seg, major, minor, use = _sorted_by_segment(rng, 300, 9, lambda k: rng.integers(-4, 30, k),
+                                                lambda k: rng.integers(-3, 3, k), lambda k: rng.random(k) < 0.8)
+    far = 1 << 30
+    e_lo, e_hi, base, slot_group, g_slot, g_seg, lo, hi, used, every, frag_group = kernels.column_groups(
+        seg, major, minor, use, n_seg, far)
+    groups = {}
+    for i, key in enumerate(zip(seg.tolist(), major.tolist())):
+        groups.setdefault(key, []).append(i)
+    keys = sorted(groups)
+    assert g_seg.tolist() == [s for s, _ in keys]
+    for gi, key in enumerate(keys):
+        rows = groups[key]
+        assert (lo[gi], hi[gi]) == (minor[rows].min(), minor[rows].max())
+        assert (used[gi], every[gi]) == (use[rows].any(), use[rows].all())
+        assert all(frag_group[r] == gi for r in rows)
+        s, m = key
+        assert slot_group[base[s] + m - e_lo[s] + 1] == g_slot.tolist().index(g_slot[gi]) == gi
+    for s in range(n_seg):
+        mine = major[seg == s]
+        if len(mine):
+            assert (e_lo[s], e_hi[s]) == (mine.min(), mine.max())
+            assert base[s + 1] - base[s] == mine.max() - mine.min() + 3  # a slot either side
+            assert (slot_group[base[s]], slot_group[base[s + 1] - 1]) == (-1, -1)
+        else:
+            assert (e_lo[s], e_hi[s], base[s + 1] - base[s]) == (far, -far, 0)
+
+
+def test_pairs_among_is_membership_of_the_kept_pairs():
+    rng = np.random.default_rng(9)
+    seg, pid = _sorted_by_segment(rng, 400, 20, lambda k: rng.integers(0, 50, k))
+    key_seg, key_pid, kept = _sorted_by_segment(rng, 300, 20, lambda k: rng.integers(0, 50, k),
+                                                lambda k: rng.random(k) < 0.7)
+    got = kernels.pairs_among(seg, pid, key_seg, key_pid, kept, 50)
+    want = {(s, p) for s, p, k in zip(key_seg.tolist(), key_pid.tolist(), kept.tolist()) if k}
+    assert got.tolist() == [(s, p) in want for s, p in zip(seg.tolist(), pid.tolist())]
+    assert got.any() and not got.all()
+
+
+def test_correspondence_is_rule_1_written_out():
+    """Per offset d: a fragment fails unless its shifted group holds its minor coordinate within one unit, or it lies
+    just past an end (or its segment has no fragments) and within one unit of an end group (or endpoint pixel); an
+    inner group fails without `need` fragments that may be its in the shifted column. Each segment takes the offset
+    with the fewest failures, the first of OFFSETS on a tie."""
+    rng = np.random.default_rng(10)
+    n_seg, offsets = 8, np.array([0, 1, -1])
+    e_seg, e_major, e_minor = _sorted_by_segment(rng, 120, 6, lambda k: rng.integers(0, 12, k),
+                                                 lambda k: rng.integers(0, 4, k))
+    use = rng.random(len(e_seg)) < 0.9
+    e_lo, e_hi, base, slot_group, g_slot, g_seg, lo, hi, used, every, _ = kernels.column_groups(
+        e_seg, e_major, e_minor, use, n_seg, 1 << 30)
+    inner = used & (rng.random(len(g_slot)) < 0.7)
+    need = rng.integers(1, 3, len(g_slot))
+    seg, m, n, x, y = _sorted_by_segment(rng, 200, n_seg, lambda k: rng.integers(-2, 15, k),
+                                         lambda k: rng.integers(-1, 6, k), lambda k: rng.integers(0, 5, k),
+                                         lambda k: rng.integers(0, 5, k))
+    may_seg, may_m = _sorted_by_segment(rng, 250, n_seg, lambda k: rng.integers(-1, 14, k))
+    has_e = np.bincount(e_seg, minlength=n_seg) > 0
+    ends = rng.integers(0, 5, (n_seg, 2, 2))
+    best, bad_a, bad_g = kernels.correspondence(seg, x, y, m, n, may_seg, may_m, e_lo, e_hi, base, slot_group, lo,
+                                                hi, g_slot, g_seg, inner, need, has_e, ends, offsets)
+    group = {(s, mj): (a, b) for s, mj, a, b in zip(g_seg.tolist(), (g_slot - base[g_seg] + e_lo[g_seg] - 1).tolist(),
+                                                    lo.tolist(), hi.tolist())}
+    keys = list(group)
+    fills = {}
+    for s, mj in zip(may_seg.tolist(), may_m.tolist()):
+        fills[(s, mj)] = fills.get((s, mj), 0) + 1
+
+    def near(s, mj, nn):
+        return (s, mj) in group and group[(s, mj)][0] - 1 <= nn <= group[(s, mj)][1] + 1
+    want_a, want_g, score = [], [], np.zeros((3, n_seg), int)
+    for o, d in enumerate(offsets.tolist()):
+        rows = []
+        for s, mm, nn, xx, yy in zip(seg.tolist(), m.tolist(), n.tolist(), x.tolist(), y.tolist()):
+            if has_e[s]:
+                at_end = any(abs(mm - at) <= 1 and near(s, at, nn) for at in (e_hi[s], e_lo[s]))
+            else:
+                at_end = any(abs(xx - ends[s, k, 0]) <= 1 and abs(yy - ends[s, k, 1]) <= 1 for k in range(2))
+            past = (s, mm - d) not in group and (mm - d in (e_hi[s] + 1, e_lo[s] - 1) or not has_e[s])
+            rows.append(not (near(s, mm - d, nn) or (past and at_end)))
+            score[o, s] += rows[-1]
+        groups = [bool(inner[k]) and fills.get((s, mj + d), 0) < need[k] for k, (s, mj) in enumerate(keys)]
+        for k, bad in enumerate(groups):
+            score[o, keys[k][0]] += bad
+        want_a.append(rows)
+        want_g.append(groups)
+    want_best = np.argmin(score, axis=0)
+    assert best.tolist() == want_best.tolist() and len(set(want_best.tolist())) > 1
+    assert bad_a.tolist() == [want_a[want_best[s]][i] for i, s in enumerate(seg.tolist())]
+    assert bad_g.tolist() == [want_g[want_best[s]][k] for k, (s, _) in enumerate(keys)]
+    assert 0 < sum(map(sum, want_g)) < 3 * len(keys) and any(fills.get(key) == 1 for key in keys)  # fills count
