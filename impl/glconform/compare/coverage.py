@@ -28,7 +28,7 @@ from ..reference.framebuffer import to_unorm8
 from ..reference.geometry import AttributeLayout, Primitives
 from ..scene import Scene
 from .keys import unique, unique_rows
-from .pixels import PixelFacts, TriangleRaster, channel_max, hit_counts
+from .pixels import PixelFacts, TriangleRaster, channel_max, hit_counts, memoized_arrays
 from .proximity import box_pairs, near_any, near_points
 from .verdict import Finding
 
@@ -89,6 +89,10 @@ def mesh_edges(tris: Primitives, bits: int) -> MeshEdges:
     """Edges by snapped endpoints, either direction. Oriented counter-clockwise, a triangle traverses its edge with
     its interior on the left, so the triangles on the two sides of an edge traverse it in opposite directions: an
     edge whose traversals cancel is shared, any other is a boundary of the covered region."""
+    return MeshEdges(*memoized_arrays(tris, ("mesh edges", bits), lambda: _mesh_edges(tris, bits)))
+
+
+def _mesh_edges(tris: Primitives, bits: int) -> tuple[np.ndarray, ...]:
     v = np.asarray(tris.vertices, dtype=np.int64).reshape(-1, 3, 2)
     area = (v[:, 1, 0] - v[:, 0, 0]) * (v[:, 2, 1] - v[:, 0, 1]) - (v[:, 2, 0] - v[:, 0, 0]) * (v[:, 1, 1] - v[:, 0, 1])
     live = np.flatnonzero(area != 0)
@@ -102,11 +106,11 @@ def mesh_edges(tris: Primitives, bits: int) -> MeshEdges:
     hi = np.where(swap[:, None], a, b)
     if len(lo) == 0:
         z, e = np.zeros((0, 2)), np.zeros(0, np.int64)
-        return MeshEdges(z, z, np.zeros(0, bool), e, e)
+        return z, z.copy(), np.zeros(0, bool), e, e.copy()
     keys, inv = unique_rows(np.concatenate([lo, hi], axis=1))
     net = np.bincount(inv, weights=np.where(swap, -1, 1), minlength=len(keys))
     s = float(1 << bits)
-    return MeshEdges(keys[:, :2] / s, keys[:, 2:] / s, net == 0, inv, np.repeat(live, 3))
+    return keys[:, :2] / s, keys[:, 2:] / s, net == 0, inv, np.repeat(live, 3)
 
 
 def _neighbours(pids: np.ndarray, facts: PixelFacts, tris: Primitives, colours: np.ndarray, band: float,

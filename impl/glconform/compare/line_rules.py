@@ -29,7 +29,7 @@ import numpy as np
 from ..reference.geometry import Primitives
 from ..scene import Scene
 from .keys import unique, unique_rows
-from .pixels import PixelFacts
+from .pixels import PixelFacts, memoized_arrays
 from .verdict import Finding
 
 ALLOWED = "diamond-exit: allowed"
@@ -489,9 +489,13 @@ class _DeviationRows(_SegmentRows):
 
 def joints(ctx: LineContext) -> tuple[np.ndarray, np.ndarray]:
     """(i, j) for every endpoint shared head to tail (end of i == start of j) by segments that run the same way
-    (computed once per context)."""
-    if ctx.joints is not None:
-        return ctx.joints
+    (computed once per context, and kept with the segments: see pixels.memoized_arrays)."""
+    if ctx.joints is None:
+        ctx.joints = memoized_arrays(ctx.lines, ("joints",), lambda: _joints(ctx))
+    return ctx.joints
+
+
+def _joints(ctx: LineContext) -> tuple[np.ndarray, np.ndarray]:
     n = ctx.n_seg
     v0, v1 = ctx.lines.vertices[:, 0], ctx.lines.vertices[:, 1]
     _, inv = unique_rows(np.concatenate([v1, v0]))
@@ -507,8 +511,7 @@ def joints(ctx: LineContext) -> tuple[np.ndarray, np.ndarray]:
     same_x = xm[ii] & xm[jj] & (sign[ii, 0] == sign[jj, 0]) & (sign[ii, 0] != 0)
     same_y = ~xm[ii] & ~xm[jj] & (sign[ii, 1] == sign[jj, 1]) & (sign[ii, 1] != 0)
     sel = (ii != jj) & (same_x | same_y)
-    ctx.joints = (ii[sel], jj[sel])
-    return ctx.joints
+    return ii[sel], jj[sel]
 
 
 def _joint_pairs(ctx: LineContext) -> tuple[np.ndarray, np.ndarray]:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..objectmemo import ObjectMemo
 from ..reference.framebuffer import to_unorm8
 from ..reference.geometry import Primitives
 from ..reference.lines import line_width_px, segment_fragments
@@ -89,6 +90,25 @@ def _top_left(tie_rule: str) -> bool:
     return tie_rule == TIE_RULES[0]
 
 
+# what the comparator derives from a scene's primitives, kept per process while they live (window_primitives'
+# memoized, read-only arrays): a run compares each scene's reference with several backends' images in one process
+DERIVED_MEMO_BYTES = 64 << 20
+_derived = ObjectMemo(DERIVED_MEMO_BYTES)
+
+
+def memoized_arrays(primitives: Primitives, key, make):
+    """make(), a tuple of arrays derived from `primitives` alone (and key), kept while they live when their arrays
+    are read-only (nothing then changes the values under the memo); the arrays are returned read-only."""
+    found = _derived.get(primitives, key)
+    if found is None:
+        found = make()
+        for a in found:
+            a.setflags(write=False)
+        if not primitives.vertices.flags.writeable:
+            _derived.put(primitives, key, found, sum(a.nbytes for a in found))
+    return found
+
+
 class LineRaster:
     """The reference's diamond-exit (wide-line) fragments of one comparison's segments, rasterized once and shared by
     the footprint and the line rules: every segment's fragments in segment order, in the viewport or not
@@ -100,10 +120,12 @@ class LineRaster:
         self._fragments: tuple[np.ndarray, np.ndarray] | None = None
 
     def fragments(self) -> tuple[np.ndarray, np.ndarray]:
-        """(segment, (k, 2) x y) of every fragment."""
+        """(segment, (k, 2) x y) of every fragment (read-only arrays)."""
         if self._fragments is None:
-            self._fragments = segment_fragments(self.lines.vertices, self.lines.exact_ends, self.line_width, self.bits,
-                                                (self.width, self.height))
+            self._fragments = memoized_arrays(self.lines, (self.line_width, self.bits, self.width, self.height),
+                                        lambda: segment_fragments(self.lines.vertices, self.lines.exact_ends,
+                                                                  self.line_width, self.bits,
+                                                                  (self.width, self.height)))
         return self._fragments
 
     def in_view(self) -> np.ndarray:
