@@ -27,7 +27,7 @@ import numpy as np
 from ..reference.framebuffer import to_unorm8
 from ..reference.geometry import AttributeLayout, Primitives
 from ..scene import Scene
-from .keys import unique, unique_rows
+from .keys import run_starts, unique, unique_rows
 from .pixels import PixelFacts, TriangleRaster, channel_max, hit_counts, memoized_arrays
 from .proximity import box_pairs, near_any, near_points
 from .verdict import Finding
@@ -170,8 +170,8 @@ def _other_fragments(pids: np.ndarray, in_band: np.ndarray, facts: PixelFacts, t
     sel = inside & in_band[pid]
     if sel.any():
         sp, sc = pid[sel], c[sel]
-        starts = np.flatnonzero(np.r_[True, sp[1:] != sp[:-1]])  # pairs are sorted by pixel
-        count = np.diff(np.r_[starts, len(sp)])
+        starts = np.flatnonzero(run_starts(sp))  # pairs are sorted by pixel
+        count = np.diff(np.append(starts, len(sp)))
         spread = channel_max(np.maximum.reduceat(sc, starts) - np.minimum.reduceat(sc, starts))
         hit[sp[starts][(count >= 2) & (spread > shading_lsb)]] = True
     to_actual = channel_max(np.abs(c - facts.actual[pid]))
@@ -179,8 +179,8 @@ def _other_fragments(pids: np.ndarray, in_band: np.ndarray, facts: PixelFacts, t
     # the steepest neighbour bounds how far continuous shading can stray across NEIGHBOUR_PX (the triangle that
     # holds the pixel in the reference is one of them)
     grad = _gradient(tris, colours)[tri]
-    starts = np.flatnonzero(np.r_[True, pid[1:] != pid[:-1]])
-    steepest = np.repeat(np.maximum.reduceat(grad, starts), np.diff(np.r_[starts, len(pid)]))
+    starts = np.flatnonzero(run_starts(pid))
+    steepest = np.repeat(np.maximum.reduceat(grad, starts), np.diff(np.append(starts, len(pid))))
     continuity = 2 * NEIGHBOUR_PX * steepest
     hit[pid[(to_actual <= shading_lsb) & (to_expected > shading_lsb + continuity)]] = True
     return hit[pids]

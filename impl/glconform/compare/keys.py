@@ -6,12 +6,18 @@ from __future__ import annotations
 import numpy as np
 
 
+def run_starts(values: np.ndarray) -> np.ndarray:
+    """(len(values),) bool, or (1,) for none: where a run of equal values begins (np.r_[True, v[1:] != v[:-1]],
+    without np.r_'s parsing of its arguments, slow beside a small array)."""
+    return np.concatenate(([True], values[1:] != values[:-1]))
+
+
 def unique(keys: np.ndarray) -> np.ndarray:
     """np.unique(keys) of a 1-D integer array: the sorted distinct values."""
     s = np.sort(np.asarray(keys).reshape(-1))
     if len(s) < 2:
         return s
-    return s[np.r_[True, s[1:] != s[:-1]]]
+    return s[run_starts(s)]
 
 
 def unique_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -22,7 +28,7 @@ def unique_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return rows.copy(), np.zeros(0, np.int64)
     order = np.lexsort(rows.T[::-1])
     ordered = rows[order]
-    starts = np.r_[True, np.any(ordered[1:] != ordered[:-1], axis=1)]
+    starts = np.concatenate(([True], np.any(ordered[1:] != ordered[:-1], axis=1)))
     inverse = np.empty(len(rows), np.int64)
     inverse[order] = np.cumsum(starts) - 1
     return ordered[starts], inverse

@@ -28,7 +28,7 @@ import numpy as np
 
 from ..reference.geometry import Primitives
 from ..scene import Scene
-from .keys import unique, unique_rows
+from .keys import run_starts, unique, unique_rows
 from .pixels import PixelFacts, memoized_arrays
 from .verdict import Finding
 
@@ -341,7 +341,7 @@ def _extra_missing(ctx: LineContext, i: int):
 
 def _per_segment(values: np.ndarray, bounds: np.ndarray, segments: np.ndarray) -> np.ndarray:
     """Sums of values over each segment's slice bounds[i]:bounds[i + 1], for the given segments."""
-    total = np.r_[0, np.cumsum(values, dtype=np.int64)]
+    total = np.concatenate(([0], np.cumsum(values, dtype=np.int64)))
     return total[bounds[segments + 1]] - total[bounds[segments]]
 
 
@@ -383,7 +383,7 @@ def _groups(major: np.ndarray, minor: np.ndarray, weight: np.ndarray | None = No
     order = np.argsort(major, kind="stable")
     m, n = major[order], minor[order]
     w = np.ones(len(m), np.int64) if weight is None else weight[order]
-    starts = np.flatnonzero(np.r_[True, m[1:] != m[:-1]])
+    starts = np.flatnonzero(run_starts(m))
     return (m[starts], np.minimum.reduceat(n, starts), np.maximum.reduceat(n, starts),
             np.add.reduceat(w, starts))
 
@@ -464,7 +464,7 @@ def allowed_deviations(ctx: LineContext) -> list[tuple[Finding, np.ndarray]]:
                 ALLOWED, "rule 1",
                 f"rule 1: {ctx.name(i)}: {n['moved']} fragment(s) moved by one unit from diamond-exit",
                 rows["moved"].pixels(i), ctx.prim(i), rows["lost"].pixels(i)),
-                np.r_[rows["moved"].ids(i), rows["lost"].ids(i)]))
+                np.concatenate([rows["moved"].ids(i), rows["lost"].ids(i)])))
         if n["extra"] or n["omitted"]:
             what = [f"{n[name]} {name}" for name in ("extra", "omitted") if n[name]]
             out.append((Finding(
@@ -472,7 +472,7 @@ def allowed_deviations(ctx: LineContext) -> list[tuple[Finding, np.ndarray]]:
                 f"rule 2: {ctx.name(i)}: {' and '.join(what)} fragment(s): {total[k]} fragments where diamond-exit "
                 f"has {want[k]} (may differ by {ctx.slack})",
                 rows["extra"].pixels(i), ctx.prim(i), rows["omitted"].pixels(i)),
-                np.r_[rows["extra"].ids(i), rows["omitted"].ids(i)]))
+                np.concatenate([rows["extra"].ids(i), rows["omitted"].ids(i)])))
     return out
 
 

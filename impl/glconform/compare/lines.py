@@ -33,7 +33,7 @@ from ..scene import Scene
 from . import line_rules
 from .line_rules import ALLOWED, VIOLATION  # noqa: F401 (the line categories, re-exported)
 from .line_rules import ExpectedGroups, LineContext, fits_segment
-from .keys import unique
+from .keys import run_starts, unique
 from .pixels import LineRaster, PixelFacts, channel_max, hit_counts
 from .proximity import near_points, segment_neighbourhood, segments_near_segments
 from .verdict import Finding
@@ -205,7 +205,7 @@ def _line_differences(ctx: LineContext, cand: _Candidates, relevant, count_e, co
         rows = np.flatnonzero(cand.fits & beyond[cand.pid])  # the backend covers them: facts.covered_a
         fp, fc = cand.pid[rows], colours(rows)  # still grouped by pixel
         if len(fp):
-            starts = np.flatnonzero(np.r_[True, fp[1:] != fp[:-1]])
+            starts = np.flatnonzero(run_starts(fp))
             spread = np.zeros(ctx.N, np.int64)
             spread[fp[starts]] = channel_max(np.maximum.reduceat(fc, starts) - np.minimum.reduceat(fc, starts))
             line_diff |= beyond & (spread > shading_lsb)
