@@ -279,12 +279,18 @@ class _SegmentRows:
     MAX_FINDING_PIXELS as Python ints (only those are converted)."""
 
     def __init__(self, seg: np.ndarray, xy: np.ndarray, n: int):
-        bounds = np.searchsorted(seg, np.arange(n + 1))
-        listed = np.arange(len(seg)) - bounds[seg] < MAX_FINDING_PIXELS
-        xy = np.asarray(xy, np.int64).reshape(-1, 2)[listed]
-        self.count = np.diff(bounds).tolist()
-        self.start = np.searchsorted(seg[listed], np.arange(n + 1)).tolist()
+        self.bounds = np.searchsorted(seg, np.arange(n + 1))
+        self._bounds = self.bounds.tolist()
+        xy = np.asarray(xy, np.int64).reshape(-1, 2)
+        self.start = self._bounds
+        if len(seg) and int(np.diff(self.bounds).max()) > MAX_FINDING_PIXELS:
+            listed = np.arange(len(seg)) - self.bounds[seg] < MAX_FINDING_PIXELS
+            xy = xy[listed]
+            self.start = np.searchsorted(seg[listed], np.arange(n + 1)).tolist()
         self.x, self.y = xy[:, 0].tolist(), xy[:, 1].tolist()
+
+    def count(self, i: int) -> int:
+        return self._bounds[i + 1] - self._bounds[i]
 
     def first(self, i: int) -> tuple[int, int]:
         return self.x[self.start[i]], self.y[self.start[i]]
@@ -301,17 +307,17 @@ def _rule1_findings(ctx: LineContext, segments: np.ndarray, offset: np.ndarray, 
     for i in segments.tolist():
         ctx.failed.add(i)
         d = int(offset[i])
-        if far.count[i]:
+        if far.count(i):
             shift = f" (offset {d:+d} along the major axis)" if d else ""
             findings.append(Finding(
                 VIOLATION, "rule 1",
-                f"rule 1: {ctx.name(i)}: {far.count[i]} fragment(s) more than one unit from the corresponding "
+                f"rule 1: {ctx.name(i)}: {far.count(i)} fragment(s) more than one unit from the corresponding "
                 f"diamond-exit fragment{shift}, e.g. {far.first(i)}", far.pixels(i), ctx.prim(i), near.pixels(i)))
-        if missing.count[i]:
+        if missing.count(i):
             rows = missing.pixels(i)
             findings.append(Finding(
                 VIOLATION, "rule 1",
-                f"rule 1: {ctx.name(i)}: {missing.count[i]} diamond-exit fragment(s) inside the segment have no "
+                f"rule 1: {ctx.name(i)}: {missing.count(i)} diamond-exit fragment(s) inside the segment have no "
                 f"corresponding fragment, e.g. {missing.first(i)} (rule 2's one-fragment allowance is "
                 f"for the first and last fragments: 14.5.1 allows other algorithms for the initial and final "
                 f"conditions)", rows, ctx.prim(i), rows))
@@ -458,7 +464,7 @@ def allowed_deviations(ctx: LineContext) -> list[tuple[Finding, np.ndarray]]:
     want = _per_segment(ctx.use_e, ctx.groups.e_bounds, at).tolist()
     out = []
     for k, i in enumerate(segments):
-        n = {name: r.count[i] for name, r in rows.items()}
+        n = {name: r.count(i) for name, r in rows.items()}
         if n["moved"]:
             out.append((Finding(
                 ALLOWED, "rule 1",
@@ -481,7 +487,7 @@ class _DeviationRows(_SegmentRows):
 
     def __init__(self, seg: np.ndarray, xy: np.ndarray, pid: np.ndarray, n: int):
         super().__init__(seg, xy, n)
-        self.pid, self.bounds = pid, np.searchsorted(seg, np.arange(n + 1))
+        self.pid = pid
 
     def ids(self, i: int) -> np.ndarray:
         return self.pid[self.bounds[i]:self.bounds[i + 1]]
