@@ -470,6 +470,11 @@ def pixel_bounds(scene: Scene, reference_bits: int, backend_bits: int | None,
     when the caller has them; line_raster: the comparison's line fragments, used when its lines are these."""
     W, H = scene.width, scene.height
     ids = np.arange(W * H) if ids is None else np.asarray(ids, np.int64)
+    line_gradient = np.floor(allowance) if allowance is not None and np.any(allowance > 0) else None
+    if not len(ids):  # no pixel asked: no fragment to evaluate
+        none = np.zeros((0, 4), np.int64)
+        return PixelBounds(none, none.copy(), np.zeros(0, bool), np.zeros(0, np.int64), np.zeros(0, np.int64),
+                           np.zeros((0, len(TERMS), 4)), line_gradient=line_gradient)
     model = _model_scene(scene)
     lines, tris, layout = primitives if primitives is not None and model is scene else \
         window_primitives(model, reference_bits)
@@ -509,9 +514,7 @@ def pixel_bounds(scene: Scene, reference_bits: int, backend_bits: int | None,
     if union:
         lo, hi, covered = _edge_union(tris, ids, need, lo, hi, covered, position_uncertainty(backend_bits,
                                                                                              reference_bits), W, H)
-    line_gradient = None
-    if allowance is not None and np.any(allowance > 0):
-        line_gradient = np.floor(allowance)
+    if line_gradient is not None:
         lo = np.clip(lo - line_gradient[ids][:, None].astype(np.int64), 0, 255)
         hi = np.clip(hi + line_gradient[ids][:, None].astype(np.int64), 0, 255)
     return PixelBounds(lo, hi, covered, *first, line_gradient=line_gradient)
