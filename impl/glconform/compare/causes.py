@@ -19,6 +19,7 @@ from typing import Callable, Iterator
 
 import numpy as np
 
+from ..objectmemo import ObjectMemo
 from ..reference import render
 from ..reference.triangles import TIE_RULES
 from ..scene import Draw, Scene
@@ -147,7 +148,12 @@ def _blend_alternatives(scene: Scene) -> Iterator[Alternative]:
 
 def _unit_w(scene: Scene) -> bool:
     """Whether every vertex has object w = 1."""
-    return all(np.all(np.asarray(d.positions, dtype=np.float64).reshape(-1, 4)[:, 3] == 1.0) for d in scene.draws)
+    found = _renderings.get(scene, "unit w")
+    if found is None:
+        found = all(np.all(np.asarray(d.positions, dtype=np.float64).reshape(-1, 4)[:, 3] == 1.0)
+                    for d in scene.draws)
+        _renderings.put(scene, "unit w", found)
+    return found
 
 
 def _w_varies(scene: Scene) -> bool:
@@ -185,12 +191,31 @@ def alternatives(scene: Scene) -> list[Alternative]:
     return out
 
 
+# a scene's renderings under each tie rule and GL mistake (and what decides its alternatives), kept per process while
+# the scene lives: every failing backend's comparison of a scene asks for the same ones
+RENDER_MEMO_BYTES = 64 << 20
+_renderings = ObjectMemo(RENDER_MEMO_BYTES)
+
+
+def _rendering(scene: Scene, bits: int, rule: str, alt: Alternative | None = None) -> np.ndarray:
+    """render(scene at `bits` with tie rule `rule`, or, with `alt`, the alternative's scene and interpolation)
+    (read-only)."""
+    key = (bits, rule) + ((alt.category, alt.rule) if alt is not None else ())
+    image = _renderings.get(scene, key)
+    if image is None:
+        image = render(scene, bits, rule) if alt is None else render(alt.scene, bits, rule,
+                                                                     interpolation=alt.interpolation)
+        image.setflags(write=False)
+        _renderings.put(scene, key, image, image.nbytes)
+    return image
+
+
 def _reproduce(scene: Scene, expected: np.ndarray, bits: int) -> tuple[str, np.ndarray]:
     """The tie rule whose reference rendering is the expected image, with that rendering (top-left and its own
     rendering when none is: alternatives are then applied as changes to the expected image)."""
     first = None
     for rule in TIE_RULES:
-        image = render(scene, bits, rule)
+        image = _rendering(scene, bits, rule)
         if np.array_equal(image, expected):
             return rule, image
         first = (rule, image) if first is None else first
@@ -316,7 +341,7 @@ def explain_causes(scene: Scene, expected: np.ndarray, actual: np.ndarray, facts
     rule, base = _reproduce(scene, expected, reference_bits)
     best, seen = None, []
     for alt in candidates:
-        image = render(alt.scene, reference_bits, rule, interpolation=alt.interpolation)
+        image = _rendering(scene, reference_bits, rule, alt)
         if np.array_equal(image, base):
             continue  # the mistake does not show in this scene
         same = next((s for s in seen if np.array_equal(s[1], image)), None)
