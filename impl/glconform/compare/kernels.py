@@ -226,15 +226,41 @@ def fits_near(seg, x, y, frag_seg, frag_x, frag_y, has_frag, ends, width, height
 
 
 @njit(cache=True)
-def tile_pairs(px, py, x0, x1, y0, y1, live, tile, tiles_x, tiles_y, p0, p1, radius, segments, any_only):
+def tile_pairs(pid, width, height, lo, hi, p0, p1, radius, segments, any_only, tile, small_pairs):
     """The (query, box) pairs of proximity.box_pairs, in its order (queries in order, each one's boxes by index):
-    the live boxes [x0, x1] x [y0, y1] (pixel coordinates, inclusive) binned into tile x tile tiles, each query
-    pixel (px, py) testing its tile's. segments: box b is segment p0[b] -> p1[b] grown by radius, and a pair is
-    kept only where the pixel centre lies within radius of it (its distance returned, as near_points). any_only:
-    per query whether any pair was kept (near_any), the rest empty."""
-    n_tiles = tiles_x * tiles_y
+    the boxes [lo, hi] (window coordinates, inclusive; segments: the box of segment p0[b] -> p1[b] grown by radius,
+    lo and hi unused) binned into tile x tile tiles (one tile where at most small_pairs pairs are to test), each
+    query pixel pid testing its tile's. segments: a pair is kept only where the pixel centre lies within radius of
+    the segment (its distance returned, as near_points). any_only: per query whether any pair was kept (near_any),
+    the rest empty."""
+    n_box = len(p0) if segments else len(lo)
+    x0 = np.empty(n_box, np.int64)
+    x1 = np.empty(n_box, np.int64)
+    y0 = np.empty(n_box, np.int64)
+    y1 = np.empty(n_box, np.int64)
+    live = np.empty(n_box, np.int64)
+    n_live = 0
+    for b in range(n_box):
+        if segments:
+            lx, ly = min(p0[b, 0], p1[b, 0]) - radius, min(p0[b, 1], p1[b, 1]) - radius
+            hx, hy = max(p0[b, 0], p1[b, 0]) + radius, max(p0[b, 1], p1[b, 1]) + radius
+        else:
+            lx, ly, hx, hy = lo[b, 0], lo[b, 1], hi[b, 0], hi[b, 1]
+        # pixel x holds a centre in [lo, hi] when ceil(lo - 1/2) <= x <= floor(hi - 1/2)
+        x0[b] = np.int64(max(np.ceil(lx - 0.5), 0.0))
+        x1[b] = np.int64(min(np.floor(hx - 0.5), width - 1.0))
+        y0[b] = np.int64(max(np.ceil(ly - 0.5), 0.0))
+        y1[b] = np.int64(min(np.floor(hy - 0.5), height - 1.0))
+        if x0[b] <= x1[b] and y0[b] <= y1[b]:
+            live[n_live] = b
+            n_live += 1
+    if len(pid) * n_live <= small_pairs:  # a handful: every pair, no binning
+        tile = max(width, height, 1)
+    tiles_x = (width + tile - 1) // tile
+    n_tiles = tiles_x * ((height + tile - 1) // tile)
     start = np.zeros(n_tiles + 1, np.int64)
-    for b in live:
+    for k in range(n_live):
+        b = live[k]
         for ty in range(y0[b] // tile, y1[b] // tile + 1):
             for tx in range(x0[b] // tile, x1[b] // tile + 1):
                 start[ty * tiles_x + tx + 1] += 1
@@ -242,13 +268,18 @@ def tile_pairs(px, py, x0, x1, y0, y1, live, tile, tiles_x, tiles_y, p0, p1, rad
         start[t + 1] += start[t]
     at = start[:-1].copy()
     boxes = np.empty(start[n_tiles], np.int64)
-    for b in live:
+    for k in range(n_live):
+        b = live[k]
         for ty in range(y0[b] // tile, y1[b] // tile + 1):
             for tx in range(x0[b] // tile, x1[b] // tile + 1):
                 t = ty * tiles_x + tx
                 boxes[at[t]] = b
                 at[t] += 1
-    n = len(px)
+    n = len(pid)
+    px = np.empty(n, np.int64)
+    py = np.empty(n, np.int64)
+    for q in range(n):
+        px[q], py[q] = pid[q] % width, pid[q] // width
     hit = np.zeros(n if any_only else 0, np.bool_)
     bound = 0
     if not any_only:  # pairs whose box holds the centre: room for every kept pair

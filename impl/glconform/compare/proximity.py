@@ -104,21 +104,19 @@ TILE = 16  # pixels per side of the tiles boxes are binned into for point querie
 SMALL_PAIRS = 1 << 14  # below this many (pixel, box) pairs every pair is tested
 
 
-def _tile_pairs(pids, lo, hi, width: int, height: int, segments=None, radius: float = 0.0, any_only: bool = False):
-    """kernels.tile_pairs over the boxes [lo[i], hi[i]] ((n, 2) window coordinates, inclusive): binned into
-    TILE x TILE tiles, or one tile holding every box where a handful of pixels and boxes test every pair."""
-    pids = np.asarray(pids, np.int64)
-    # pixel x holds a centre in [lo, hi] when ceil(lo - 1/2) <= x <= floor(hi - 1/2)
-    x0 = np.maximum(np.ceil(lo[:, 0] - 0.5), 0).astype(np.int64)
-    x1 = np.minimum(np.floor(hi[:, 0] - 0.5), width - 1).astype(np.int64)
-    y0 = np.maximum(np.ceil(lo[:, 1] - 0.5), 0).astype(np.int64)
-    y1 = np.minimum(np.floor(hi[:, 1] - 0.5), height - 1).astype(np.int64)
-    live = np.flatnonzero((x0 <= x1) & (y0 <= y1))
-    tile = TILE if len(pids) * len(live) > SMALL_PAIRS else max(width, height, 1)
-    p0, p1 = segments if segments is not None else (np.zeros((1, 2)), np.zeros((1, 2)))
+def _tile_pairs(pids, width: int, height: int, lo=None, hi=None, p0=None, p1=None, radius: float = 0.0,
+                any_only: bool = False):
+    """kernels.tile_pairs: the boxes [lo[i], hi[i]] ((n, 2) window coordinates, inclusive), or those of segments
+    p0[i] -> p1[i] grown by radius, binned into TILE x TILE tiles (one tile holding every box where a handful of
+    pixels and boxes test every pair)."""
+    segments = p0 is not None
+    none = np.zeros((1, 2))
+    lo, hi = (none, none) if segments else (np.ascontiguousarray(lo, np.float64), np.ascontiguousarray(hi, np.float64))
+    p0, p1 = (np.ascontiguousarray(p0, np.float64).reshape(-1, 2), np.ascontiguousarray(p1, np.float64).reshape(-1, 2)
+              ) if segments else (none, none)
     from . import kernels  # numba: imported on first use, not with the package
-    return kernels.tile_pairs(pids % width, pids // width, x0, x1, y0, y1, live, tile, -(-width // tile),
-                              -(-height // tile), p0, p1, float(radius), segments is not None, any_only)
+    return kernels.tile_pairs(np.asarray(pids, np.int64), width, height, lo, hi, p0, p1, float(radius), segments,
+                              any_only, TILE, SMALL_PAIRS)
 
 
 def box_pairs(pids: np.ndarray, lo: np.ndarray, hi: np.ndarray, width: int, height: int
@@ -129,15 +127,8 @@ def box_pairs(pids: np.ndarray, lo: np.ndarray, hi: np.ndarray, width: int, heig
     empty = np.zeros(0, np.int64)
     if len(pids) == 0 or len(lo) == 0:
         return empty, empty.copy()
-    row, box, _, _ = _tile_pairs(pids, lo, hi, width, height)
+    row, box, _, _ = _tile_pairs(pids, width, height, lo, hi)
     return row, box
-
-
-def _segments(pids, p0, p1, radius: float, width: int, height: int, any_only: bool):
-    p0 = np.ascontiguousarray(p0, dtype=np.float64).reshape(-1, 2)
-    p1 = np.ascontiguousarray(p1, dtype=np.float64).reshape(-1, 2)
-    return _tile_pairs(pids, np.minimum(p0, p1) - radius, np.maximum(p0, p1) + radius, width, height, (p0, p1),
-                       radius, any_only)
 
 
 def near_points(pids: np.ndarray, p0: np.ndarray, p1: np.ndarray, radius: float, width: int, height: int
@@ -146,7 +137,7 @@ def near_points(pids: np.ndarray, p0: np.ndarray, p1: np.ndarray, radius: float,
     (inclusive) of the centre of pixel pids[row]: the pairs segment_neighbourhood gives at those pixels."""
     if len(pids) == 0 or len(p0) == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
-    row, seg, dist, _ = _segments(pids, p0, p1, radius, width, height, False)
+    row, seg, dist, _ = _tile_pairs(pids, width, height, p0=p0, p1=p1, radius=radius)
     return row, seg, dist
 
 
@@ -155,4 +146,4 @@ def near_any(pids: np.ndarray, p0: np.ndarray, p1: np.ndarray, radius: float, wi
     """(len(pids),) bool: the pixel centre lies within radius of a segment (near_mask at those pixels)."""
     if len(pids) == 0 or len(p0) == 0:
         return np.zeros(len(pids), bool)
-    return _segments(pids, p0, p1, radius, width, height, True)[3]
+    return _tile_pairs(pids, width, height, p0=p0, p1=p1, radius=radius, any_only=True)[3]
