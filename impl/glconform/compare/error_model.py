@@ -210,6 +210,23 @@ _SIDES = 2  # vertex tables hold [front lo, front hi, front nominal, back lo, ba
 
 
 @dataclass
+class TermParts:
+    """What varies between fragments in the terms of their intervals ((k, 4) each, colour units): the lighting
+    interval's width, and the interpolation and barycentric errors added on each side."""
+
+    lighting: np.ndarray
+    interpolation: np.ndarray
+    barycentric: np.ndarray
+
+    def at(self, row: int, channel: int) -> list[float]:
+        """The LSB each of TERMS adds to the width of one fragment's interval, in one channel (the line gradient
+        is the pixel's, not the fragment's: 0 here)."""
+        return [float(self.lighting[row, channel]) * 255.0, 2 * VERTEX_FIXED_POINT,
+                2 * float(self.interpolation[row, channel]) * 255.0, 2 * float(self.barycentric[row, channel]) * 255.0,
+                1.0, 0.0]
+
+
+@dataclass
 class PixelBounds:
     """Per pixel (flat ids y * W + x) the lowest and highest acceptable RGBA8 value, and the terms of the bound."""
 
@@ -218,7 +235,7 @@ class PixelBounds:
     covered: np.ndarray  # (N,) bool: a reference fragment lies here
     pixel: np.ndarray    # (k,) pixel id of each reference fragment (first tie rule), for terms_at
     order: np.ndarray    # (k,) submission order of each fragment
-    terms: np.ndarray    # (k, len(TERMS), 4) float: LSB each term adds to the width of the fragment's interval
+    terms: list[TermParts]  # the fragments' terms, part after part (their rows follow pixel and order)
     line_gradient: np.ndarray | None = None  # (N,) LSB per side from the line-gradient allowance
 
     def terms_at(self, pixel: int, channel: int) -> dict[str, float]:
@@ -227,8 +244,12 @@ class PixelBounds:
         at = np.flatnonzero(self.pixel == pixel)
         out = {name: 0.0 for name in TERMS}
         if len(at):
-            f = at[np.argmax(self.order[at])]
-            out.update({name: round(float(self.terms[f, i, channel]), 3) for i, name in enumerate(TERMS)})
+            f = int(at[np.argmax(self.order[at])])
+            for part in self.terms:  # the part holding row f
+                if f < len(part.lighting):
+                    out.update({name: round(v, 3) for name, v in zip(TERMS, part.at(f, channel))})
+                    break
+                f -= len(part.lighting)
         if self.line_gradient is not None:
             out["line gradient"] = float(2 * self.line_gradient[pixel])
         return out
@@ -393,8 +414,8 @@ def _gradient(scene, prims, table, index, xy, weights, bits, lines, nominal, inp
     return total
 
 
-def _widen(f: _Fragments, position_px: float, size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Fragment intervals in RGBA8 (lo, hi) and the LSB each term adds to their width ((k, len(TERMS), 4))."""
+def _widen(f: _Fragments, position_px: float, size: int) -> tuple[np.ndarray, np.ndarray, TermParts]:
+    """Fragment intervals in RGBA8 (lo, hi) and what each term adds to their width."""
     interp = position_px * f.gradient
     bary = BARYCENTRIC_ERROR * (np.abs(f.nominal) + f.gradient * size)
     fixed = VERTEX_FIXED_POINT / 255.0
@@ -402,14 +423,7 @@ def _widen(f: _Fragments, position_px: float, size: int) -> tuple[np.ndarray, np
     hi = np.clip(f.hi + interp + bary + fixed, 0.0, 1.0)
     lo8 = np.floor(lo * 255.0).astype(np.int64)           # an implementation may truncate
     hi8 = np.floor(hi * 255.0 + 0.5).astype(np.int64)     # or round to nearest
-    k = len(f.pixel)
-    terms = np.zeros((k, len(TERMS), 4))
-    terms[:, 0] = (f.hi - f.lo) * 255.0
-    terms[:, 1] = 2 * VERTEX_FIXED_POINT
-    terms[:, 2] = 2 * interp * 255.0
-    terms[:, 3] = 2 * bary * 255.0
-    terms[:, 4] = 1.0
-    return lo8, hi8, terms
+    return lo8, hi8, TermParts(f.hi - f.lo, interp, bary)
 
 
 def _grown(ids: np.ndarray, width: int, height: int) -> np.ndarray:
@@ -473,8 +487,8 @@ def pixel_bounds(scene: Scene, reference_bits: int, backend_bits: int | None,
     line_gradient = np.floor(allowance) if allowance is not None and np.any(allowance > 0) else None
     if not len(ids):  # no pixel asked: no fragment to evaluate
         none = np.zeros((0, 4), np.int64)
-        return PixelBounds(none, none.copy(), np.zeros(0, bool), np.zeros(0, np.int64), np.zeros(0, np.int64),
-                           np.zeros((0, len(TERMS), 4)), line_gradient=line_gradient)
+        return PixelBounds(none, none.copy(), np.zeros(0, bool), np.zeros(0, np.int64), np.zeros(0, np.int64), [],
+                           line_gradient=line_gradient)
     model = _model_scene(scene)
     lines, tris, layout = primitives if primitives is not None and model is scene else \
         window_primitives(model, reference_bits)
@@ -508,9 +522,9 @@ def pixel_bounds(scene: Scene, reference_bits: int, backend_bits: int | None,
         hi = np.where((here & ~covered)[:, None], images[1], np.where(here[:, None], np.maximum(hi, images[1]), hi))
         covered |= here
         if first is None:
-            first = (cat["pixel"], cat["order"], np.concatenate([p[3] for p in parts]))
+            first = (cat["pixel"], cat["order"], [p[3] for p in parts])
     if first is None:
-        first = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, len(TERMS), 4)))
+        first = (np.zeros(0, np.int64), np.zeros(0, np.int64), [])
     if union:
         lo, hi, covered = _edge_union(tris, ids, need, lo, hi, covered, position_uncertainty(backend_bits,
                                                                                              reference_bits), W, H)
