@@ -333,8 +333,8 @@ def classify_triangles(scene: Scene, facts: PixelFacts, tris: Primitives, layout
     judged = shared.judged & differs & facts.covered_e
     colours = _vertex_colours(tris, layout, scene.shade_model == "flat")
     # hit counts: with additive blending and one colour for every triangle, a pixel holds k units for k hits
-    count_e = facts.covered_e.astype(np.int64)
-    count_a = facts.covered_a.astype(np.int64)
+    count_e = facts.covered_e.view(np.uint8)  # a covered pixel is one hit (0 or 1, compared only: no copy)
+    count_a = facts.covered_a.view(np.uint8)
     unit = _unit_colour(colours) if facts.additive else None
     if unit is not None and not facts.alpha_compared:
         unit = unit.copy()
