@@ -223,12 +223,13 @@ def _assign(ctx: LineContext, cand: _Candidates, count_a: np.ndarray) -> None:
         kept = act & (cand.rank < c) & (cand.expecting | (cand.dist <= NEAR_PX + (width - 1) / 2) | (cand.rank == 0))
     else:
         kept = act & (cand.expecting | (cand.rank == 0))
-    a_seg, a_pid, a_fit = cand.seg[kept], cand.pid[kept], cand.fits[kept]
+    rows = np.flatnonzero(kept)  # once, for the several arrays read there
+    a_seg, a_pid, a_fit = cand.seg[rows], cand.pid[rows], cand.fits[rows]
     a_hits = np.ones(len(a_seg), np.int64)
     if ctx.additive and len(a_pid):
         given = np.bincount(a_pid, minlength=N)
         rest = np.maximum(count_a[a_pid] - given[a_pid], 0)
-        a_hits += np.where(cand.rank[kept] == 0, rest, 0)
+        a_hits += np.where(cand.rank[rows] == 0, rest, 0)
     # where segments cross or overlap, the image does not say which segment a fragment (or a hit) came from: a
     # fragment given to one segment that fits another is movable, and a pixel that fits a segment but went to
     # another is optional for it; rules 1-3 hold if some reading of the image satisfies them
@@ -247,7 +248,7 @@ def _assign(ctx: LineContext, cand: _Candidates, count_a: np.ndarray) -> None:
     # crossing pixel read one hit short holds no fragment for the segment that lost it. A few passes let crossing
     # segments that each drew a pixel the other expects exchange them.
     if ctx.additive and len(a_pid):
-        end = cand.expecting[kept] & ~cand.inner[kept]
+        end = cand.expecting[rows] & ~cand.inner[rows]
         spare &= _spare_hits(ctx, a_seg, a_pid, a_hits, end, cand, spare)
     ctx.may_seg = np.concatenate([a_seg, cand.seg[spare]])
     ctx.may_pid = np.concatenate([a_pid, cand.pid[spare]])
