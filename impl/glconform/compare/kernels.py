@@ -146,7 +146,7 @@ def candidate_order(cs, cp, cd, exp_pid, exp_seg, exp_inner, n_pixels):
     expecting = np.zeros(n, np.bool_)
     inner = np.zeros(n, np.bool_)
     tier = np.empty(n, np.int64)
-    mark = np.full(n_pixels, -1, np.int64)
+    mark = np.full(n_pixels, -1, np.int32)  # the first expected row at each pixel (rows < 2^31)
     j = 0
     i = 0
     while i < n:
@@ -154,7 +154,7 @@ def candidate_order(cs, cp, cd, exp_pid, exp_seg, exp_inner, n_pixels):
         j, j_end = _rows_of(exp_seg, j, s)
         for e in range(j, j_end):
             if mark[exp_pid[e]] < 0:
-                mark[exp_pid[e]] = e
+                mark[exp_pid[e]] = np.int32(e)
         i_end = _rows_of(cs, i, s)[1]
         for q in range(i, i_end):
             e = mark[cp[q]]
