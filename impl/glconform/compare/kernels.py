@@ -114,22 +114,35 @@ def stable_order(keys):
 
 
 @njit(cache=True)
-def _rows_of(seg, start, s):
-    """[a, b): the rows of segment s in seg (sorted by segment), searched from row `start` on."""
-    a = start
-    while a < len(seg) and seg[a] < s:
-        a += 1
-    b = a
-    while b < len(seg) and seg[b] == s:
-        b += 1
-    return a, b
-
-
-@njit(cache=True)
 def _check_sorted(seg):
     for i in range(1, len(seg)):
         if seg[i] < seg[i - 1]:
             raise ValueError("rows must be sorted by segment")
+
+
+@njit(cache=True)
+def segment_runs(seg, key_seg):
+    """The runs of equal segments in seg, each with the rows of the same segment in key_seg (both sorted by
+    segment): (segment, [a, b) in seg, [c, d) in key_seg) per run, as an (r, 5) array."""
+    _check_sorted(seg)
+    _check_sorted(key_seg)
+    runs = np.empty((len(seg), 5), np.int64)
+    r = 0
+    i = j = 0
+    while i < len(seg):
+        s = seg[i]
+        end = i
+        while end < len(seg) and seg[end] == s:
+            end += 1
+        while j < len(key_seg) and key_seg[j] < s:
+            j += 1
+        key_end = j
+        while key_end < len(key_seg) and key_seg[key_end] == s:
+            key_end += 1
+        runs[r, 0], runs[r, 1], runs[r, 2], runs[r, 3], runs[r, 4] = s, i, end, j, key_end
+        r += 1
+        i = end
+    return runs[:r]
 
 
 @njit(cache=True)
@@ -140,22 +153,15 @@ def candidate_order(cs, cp, cd, exp_pid, exp_seg, exp_inner, n_pixels):
     expecting before the rest, then by distance, ties in input order (np.lexsort((cd, cp * 4 + ~expecting * 2 +
     ~inner))); with, in that order, each pair's position among its pixel's pairs. One segment at a time, its
     expected pixels are marked in a pixel array and its pairs read there."""
-    _check_sorted(cs)
-    _check_sorted(exp_seg)
     n = len(cs)
     expecting = np.zeros(n, np.bool_)
     inner = np.zeros(n, np.bool_)
     tier = np.empty(n, np.int64)
     mark = np.full(n_pixels, -1, np.int32)  # the first expected row at each pixel (rows < 2^31)
-    j = 0
-    i = 0
-    while i < n:
-        s = cs[i]
-        j, j_end = _rows_of(exp_seg, j, s)
+    for _, i, i_end, j, j_end in segment_runs(cs, exp_seg):
         for e in range(j, j_end):
             if mark[exp_pid[e]] < 0:
                 mark[exp_pid[e]] = np.int32(e)
-        i_end = _rows_of(cs, i, s)[1]
         for q in range(i, i_end):
             e = mark[cp[q]]
             if e >= 0:
@@ -163,7 +169,6 @@ def candidate_order(cs, cp, cd, exp_pid, exp_seg, exp_inner, n_pixels):
                 inner[q] = exp_inner[e]
         for e in range(j, j_end):
             mark[exp_pid[e]] = -1
-        i = i_end
     for q in range(n):
         tier[q] = (0 if expecting[q] else 2) + (0 if inner[q] else 1)
     order = stable_order(cp)
@@ -193,24 +198,16 @@ def fits_near(seg, x, y, frag_seg, frag_x, frag_y, has_frag, ends, width, height
     viewport; those further out are never near), or, for a segment without fragments (has_frag), one of the two
     pixels ends[seg] ((n, 2, 2)) does. One segment at a time, its fragments are marked in a grid of the viewport
     grown by a pixel and its queries read the 3 x 3 cells around them."""
-    _check_sorted(seg)
-    _check_sorted(frag_seg)
     W2 = width + 2
     grid = np.zeros(W2 * (height + 2), np.bool_)
     out = np.zeros(len(seg), np.bool_)
-    j = 0
-    i = 0
-    while i < len(seg):
-        s = seg[i]
-        i_end = _rows_of(seg, i, s)[1]
+    for s, i, i_end, j, j_end in segment_runs(seg, frag_seg):
         if not has_frag[s]:
             for q in range(i, i_end):
                 for k in range(2):
                     if abs(x[q] - ends[s, k, 0]) <= 1 and abs(y[q] - ends[s, k, 1]) <= 1:
                         out[q] = True
-            i = i_end
             continue
-        j, j_end = _rows_of(frag_seg, j, s)
         for f in range(j, j_end):
             if -1 <= frag_x[f] <= width and -1 <= frag_y[f] <= height:
                 grid[(frag_y[f] + 1) * W2 + frag_x[f] + 1] = True
@@ -221,7 +218,6 @@ def fits_near(seg, x, y, frag_seg, frag_x, frag_y, has_frag, ends, width, height
         for f in range(j, j_end):
             if -1 <= frag_x[f] <= width and -1 <= frag_y[f] <= height:
                 grid[(frag_y[f] + 1) * W2 + frag_x[f] + 1] = False
-        i = i_end
     return out
 
 
@@ -370,16 +366,9 @@ def column_groups(seg, major, minor, use, n, far):
 def pairs_among(seg, pid, key_seg, key_pid, key_kept, n_pixels):
     """For each (segment seg, pixel pid < n_pixels): whether a kept row of (key_seg, key_pid) holds the same pair;
     both sorted by segment. One segment at a time, its kept pixels are marked in a pixel array."""
-    _check_sorted(seg)
-    _check_sorted(key_seg)
     mark = np.zeros(n_pixels, np.bool_)
     out = np.zeros(len(seg), np.bool_)
-    j = 0
-    i = 0
-    while i < len(seg):
-        s = seg[i]
-        i_end = _rows_of(seg, i, s)[1]
-        j, j_end = _rows_of(key_seg, j, s)
+    for _, i, i_end, j, j_end in segment_runs(seg, key_seg):
         for k in range(j, j_end):
             if key_kept[k]:
                 mark[key_pid[k]] = True
@@ -387,7 +376,6 @@ def pairs_among(seg, pid, key_seg, key_pid, key_kept, n_pixels):
             out[q] = mark[pid[q]]
         for k in range(j, j_end):
             mark[key_pid[k]] = False
-        i = i_end
     return out
 
 
