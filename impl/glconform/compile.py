@@ -1,4 +1,5 @@
-"""The numba kernels (reference.kernels, compare.kernels, compare.interpolation_kernels) compiled into numba's on-disk cache ahead of use.
+"""The numba kernels (reference.kernels, compare.kernels, compare.interpolation_kernels) compiled into numba's
+on-disk cache ahead of use.
 
 numba compiles a kernel on its first call in a process and keeps it in its cache (__pycache__ beside the module, or
 the user's cache directory where that is read-only); a process that finds the cache current loads the kernels in

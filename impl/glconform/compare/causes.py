@@ -4,9 +4,10 @@ When a comparison has failing pixels (or colour differences that an allowed devi
 reference is re-rendered under each plausible GL mistake the scene can show, and the backend's image is compared
 with each such rendering under the same gates. The alternative that explains (nearly) all of those pixels where it
 changes the reference, without breaking pixels the reference already matched, names the cause: its category replaces
-theirs and a finding says what the backend appears to do; failing pixels it does not touch keep their categories. As the fill-convention probe does for tie rules, the alternatives are the reference itself
-with one rule changed, mostly as a transformed scene (another depth function, blending off, vertex colours moved to
-the first vertex, w = 1), else through a render option (window-linear interpolation, t from a line's other end).
+theirs and a finding says what the backend appears to do; failing pixels it does not touch keep their categories.
+As the fill-convention probe does for tie rules, the alternatives are the reference itself with one rule changed,
+mostly as a transformed scene (another depth function, blending off, vertex colours moved to the first vertex,
+w = 1), else through a render option (window-linear interpolation, t from a line's other end).
 
 Only alternatives whose rendering differs from the reference are candidates, and they are rendered only when there
 is something to explain.

@@ -155,7 +155,6 @@ class ExpectedGroups:
     used: np.ndarray      # the group holds a counted fragment (in the viewport and the region)
     whole: np.ndarray     # every fragment of the group is counted, one unit inside the viewport in the minor axis
     g_seg: np.ndarray
-    g_major: np.ndarray
     g_slot: np.ndarray
     slot_group: np.ndarray  # (slots,) the group in each slot, -1 where none
     base: np.ndarray      # (n + 1,) each segment's first slot
@@ -178,7 +177,6 @@ class ExpectedGroups:
         # segments without fragments get an empty range far outside the guard band
         e_lo, e_hi, base, slot_group, g_slot, g_seg, lo, hi, used, every, frag_group = kernels.column_groups(
             seg, major, minor, ctx.use_e, n, _OFF)
-        g_major = g_slot - base[g_seg] + e_lo[g_seg] - 1
         used_slot = np.zeros(len(slot_group), bool)  # the slots either side of a segment's groups hold none
         used_slot[g_slot] = used
         inner = used & used_slot[g_slot - 1] & used_slot[g_slot + 1]
@@ -186,7 +184,7 @@ class ExpectedGroups:
         ends = np.floor(ctx.lines.vertices / ctx.s).astype(np.int64)
         size = np.where(ctx.x_major[g_seg], H, W)
         whole = every & (lo >= 1) & (hi <= size - 2)
-        return cls(lo, hi, used, whole, g_seg, g_major, g_slot, slot_group, base, frag_group,
+        return cls(lo, hi, used, whole, g_seg, g_slot, slot_group, base, frag_group,
                    np.bincount(seg, minlength=n) > 0, e_lo, e_hi, inner, inner_e, ends,
                    np.searchsorted(seg, np.arange(n + 1)))
 

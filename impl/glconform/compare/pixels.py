@@ -122,10 +122,9 @@ class LineRaster:
     def fragments(self) -> tuple[np.ndarray, np.ndarray]:
         """(segment, (k, 2) x y) of every fragment (read-only arrays)."""
         if self._fragments is None:
-            self._fragments = memoized_arrays(self.lines, (self.line_width, self.bits, self.width, self.height),
-                                        lambda: segment_fragments(self.lines.vertices, self.lines.exact_ends,
-                                                                  self.line_width, self.bits,
-                                                                  (self.width, self.height)))
+            lines, viewport = self.lines, (self.width, self.height)
+            self._fragments = memoized_arrays(lines, (self.line_width, self.bits) + viewport, lambda: segment_fragments(
+                lines.vertices, lines.exact_ends, self.line_width, self.bits, viewport))
         return self._fragments
 
     def in_view(self) -> np.ndarray:
