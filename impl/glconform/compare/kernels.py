@@ -4,7 +4,13 @@ gives (the same float operations in the same order, the same order of rows), wit
 - neighbourhood: the (segment, pixel) pairs within a radius, per segment, column, row (proximity.segment_neighbourhood);
 - candidate_order: the pairs grouped by pixel, those whose segment expects the pixel first (compare.lines);
 - fits_near: whether a pixel is within one unit of one of its segment's diamond-exit fragments (line_rules);
-- tile_pairs: the (pixel, box) pairs of point queries, boxes binned into tiles (compare.proximity).
+- tile_pairs: the (pixel, box) pairs of point queries, boxes binned into tiles (compare.proximity);
+- column_groups: the diamond-exit fragments grouped by (segment, major coordinate) in dense slots (line_rules);
+- pairs_among: whether (segment, pixel) pairs are among others (line_rules' unmatched fragments);
+- correspondence: rule 1 under each major-axis offset (line_rules);
+- stable_order, segment_runs: a radix argsort; the runs of two arrays sorted by segment, side by side.
+Rows "sorted by segment" are checked (a ValueError otherwise): the per-segment kernels mark one segment's pixels at
+a time in an array of the viewport and clear them after.
 """
 
 from __future__ import annotations
