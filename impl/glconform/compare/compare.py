@@ -299,8 +299,8 @@ def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: T
             cats[cause.mask] = CATEGORY_INDEX[cause.category]
             findings.append(cause.finding)
             notes.append(cause.note)
-    counts = {CATEGORIES[i]: int(c) for i, c in enumerate(np.bincount(cats, minlength=len(CATEGORIES)))
-              if i > 0 and c > 0}
+    per_category = np.bincount(cats[np.flatnonzero(cats)], minlength=len(CATEGORIES))  # "match" (0) not counted
+    counts = {CATEGORIES[i]: int(c) for i, c in enumerate(per_category) if i > 0 and c > 0}
     failing = []
     for name in FAILING:
         n = counts.get(name, 0)
