@@ -11,7 +11,8 @@ import pytest
 from glconform.compare import compare
 from glconform.compare.error_model import pixel_bounds
 from glconform.compare.pixels import TriangleRaster
-from glconform.compare.proximity import TILE, near_any, near_points, segment_neighbourhood, segments_near_segments
+from glconform.compare.proximity import (TILE, boxes_holding, near_any, near_points, segment_neighbourhood,
+                                        segments_near_segments)
 from glconform.compare.verdict import FAIL, PASS, PASS_ALLOWED
 from glconform.reference import render
 from glconform.reference.geometry import window_primitives
@@ -282,3 +283,15 @@ def test_an_end_fragment_omitted_among_many_segments_is_an_allowed_deviation():
     result = compare(scene, expected, actual, flip="never")
     assert result.verdict.verdict == PASS_ALLOWED and result.verdict.counts == {"diamond-exit: allowed": 1}
     assert result.category_map[row, last] == 1 and int(np.count_nonzero(result.category_map)) == 1
+
+
+def test_boxes_holding_are_the_boxes_that_hold_a_pixel_centre():
+    rng = np.random.default_rng(11)
+    lo = rng.uniform(-3, S, (80, 2))
+    hi = lo + rng.uniform(0, 12, (80, 2))
+    hi[0] = lo[0]  # a box of one point
+    for pids in (rng.integers(0, S * S, 40), rng.integers(0, S * S, 3000), np.zeros(0, np.int64)):
+        c = np.stack([pids % S + 0.5, pids // S + 0.5], axis=1)[:, None, :]
+        inside = np.all((lo[None] <= c) & (c <= hi[None]), axis=2)  # every pixel against every box
+        got = boxes_holding(pids, lo, hi, S, S)
+        assert got.tolist() == np.flatnonzero(inside.any(axis=0)).tolist()

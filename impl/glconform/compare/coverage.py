@@ -29,7 +29,7 @@ from ..reference.geometry import AttributeLayout, Primitives
 from ..scene import Scene
 from .keys import run_starts, unique, unique_rows
 from .pixels import PixelFacts, TriangleRaster, channel_max, hit_counts, memoized_arrays
-from .proximity import box_pairs, near_any, near_points
+from .proximity import boxes_holding, near_any, near_points
 from .verdict import Finding
 
 CRACK_PX = 1.0  # a triangle taking (or leaving) a pixel across a shared edge does so within a pixel of the edge
@@ -129,7 +129,7 @@ def _neighbours(pids: np.ndarray, facts: PixelFacts, tris: Primitives, colours: 
     # and the triangles that hold the centre well inside: where triangles overlap (depth test, later triangles on
     # top), moving one triangle's edge shows the one underneath, whose own edges may be far away
     w2 = tris.window[:, :, :2]
-    over = unique(box_pairs(pids, w2.min(axis=1) - 1.0, w2.max(axis=1) + 1.0, W, H)[1])  # snapping moves < 1 px
+    over = boxes_holding(pids, w2.min(axis=1) - 1.0, w2.max(axis=1) + 1.0, W, H)  # snapping moves < 1 px
     t_in, xy_in, _ = raster.fragments(over, wanted=want)
     pairs = unique(np.concatenate([near_keys, (xy_in[:, 1] * W + xy_in[:, 0]) * n + over[t_in]]))
     pid, tri = pairs // n, pairs % n

@@ -39,7 +39,7 @@ from ..reference.triangles import TIE_RULES
 from ..scene import Lighting, Scene
 from .keys import unique
 from .pixels import LineRaster, TriangleRaster
-from .proximity import box_pairs, near_any
+from .proximity import boxes_holding, near_any
 
 # Relative accuracy of one float32 operation of the lighting equation, with room for the approximations GL
 # implementations use (rsqrt, exp2/log2 for pow): 2^-20, about 16 float32 ulps. (GL 2.1 section 2.1.1 asks for
@@ -542,7 +542,7 @@ def _fragment_sets(scene: Scene, lines: Primitives, tris: Primitives, layout, ra
     reference_bits = raster.bits
     # the triangles that may cover a wanted pixel: their bounding boxes hold it (snapping moves less than a pixel)
     w = tris.window[:, :, :2]
-    near = unique(box_pairs(need, w.min(axis=1) - 1.0, w.max(axis=1) + 1.0, W, H)[1]) if len(tris.order) else None
+    near = boxes_holding(need, w.min(axis=1) - 1.0, w.max(axis=1) + 1.0, W, H) if len(tris.order) else None
     position = position_uncertainty(backend_bits, reference_bits)
     lit_vertex = scene.lighting is not None and layout.stage == "fragment" and scene.lighting.stage != "fragment"
     sets: dict = {}

@@ -228,13 +228,13 @@ def fits_near(seg, x, y, frag_seg, frag_x, frag_y, has_frag, ends, width, height
 
 
 @njit(cache=True)
-def tile_pairs(pid, width, height, lo, hi, p0, p1, radius, segments, any_only, tile, small_pairs):
-    """The (query, box) pairs of proximity.box_pairs, in its order (queries in order, each one's boxes by index):
+def tile_pairs(pid, width, height, lo, hi, p0, p1, radius, segments, any_only, per_box, tile, small_pairs):
+    """The (query, box) pairs of point queries (queries in order, each one's boxes by index):
     the boxes [lo, hi] (window coordinates, inclusive; segments: the box of segment p0[b] -> p1[b] grown by radius,
     lo and hi unused) binned into tile x tile tiles (one tile where at most small_pairs pairs are to test), each
     query pixel pid testing its tile's. segments: a pair is kept only where the pixel centre lies within radius of
     the segment (its distance returned, as near_points). any_only: per query whether any pair was kept (near_any),
-    the rest empty."""
+    per_box: per box whether it holds any query pixel (proximity.boxes_holding); the rest empty then."""
     n_box = len(p0) if segments else len(lo)
     x0 = np.empty(n_box, np.int64)
     x1 = np.empty(n_box, np.int64)
@@ -282,9 +282,9 @@ def tile_pairs(pid, width, height, lo, hi, p0, p1, radius, segments, any_only, t
     py = np.empty(n, np.int64)
     for q in range(n):
         px[q], py[q] = pid[q] % width, pid[q] // width
-    hit = np.zeros(n if any_only else 0, np.bool_)
+    hit = np.zeros(n_box if per_box else (n if any_only else 0), np.bool_)
     bound = 0
-    if not any_only:  # pairs whose box holds the centre: room for every kept pair
+    if not any_only and not per_box:  # pairs whose box holds the centre: room for every kept pair
         for q in range(n):
             t = (py[q] // tile) * tiles_x + px[q] // tile
             for j in range(start[t], start[t + 1]):
@@ -299,13 +299,16 @@ def tile_pairs(pid, width, height, lo, hi, p0, p1, radius, segments, any_only, t
         t = (py[q] // tile) * tiles_x + px[q] // tile
         for j in range(start[t], start[t + 1]):
             b = boxes[j]
-            if not (x0[b] <= px[q] <= x1[b] and y0[b] <= py[q] <= y1[b]):
+            if (per_box and hit[b]) or not (x0[b] <= px[q] <= x1[b] and y0[b] <= py[q] <= y1[b]):
                 continue
             d = 0.0
             if segments:
                 d = _distance(px[q] + 0.5, py[q] + 0.5, p0[b, 0], p0[b, 1], p1[b, 0], p1[b, 1])
                 if not d <= radius:
                     continue
+            if per_box:
+                hit[b] = True
+                continue
             if any_only:
                 hit[q] = True
                 break

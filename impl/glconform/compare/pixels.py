@@ -20,8 +20,7 @@ from ..reference.geometry import Primitives
 from ..reference.lines import line_width_px, segment_fragments
 from ..reference.triangles import TIE_RULES
 from ..scene import Scene
-from .keys import unique
-from .proximity import box_pairs
+from .proximity import boxes_holding
 
 FOOTPRINT_MARGIN_PX = 2.0  # the classifiers look at differing pixels and their 3x3 neighbourhood
 
@@ -184,12 +183,12 @@ def footprint(scene: Scene, lines: LineRaster | None, tris: Primitives, raster: 
     W, H = scene.width, scene.height
     subset = np.arange(len(tris.vertices))
     if where is not None and len(subset):
-        # the pixels x in [floor(lo - r - 1/2), ceil(hi + r - 1/2)] of each triangle's box grown by r: box_pairs
+        # the pixels x in [floor(lo - r - 1/2), ceil(hi + r - 1/2)] of each triangle's box grown by r: boxes_holding
         # takes the centres inside [lo', hi'], which are those pixels for lo' = floor(...) + 1/2, hi' = ceil(...) + 1/2
         w = tris.window[:, :, :2]
         lo = np.floor(w.min(axis=1) - FOOTPRINT_MARGIN_PX - 0.5) + 0.5
         hi = np.ceil(w.max(axis=1) + FOOTPRINT_MARGIN_PX - 0.5) + 0.5
-        subset = unique(box_pairs(np.flatnonzero(where), lo, hi, W, H)[1])
+        subset = boxes_holding(np.flatnonzero(where), lo, hi, W, H)
     line_mask = np.zeros(W * H, bool)
     if lines is not None:
         xy = lines.in_view()

@@ -3,7 +3,7 @@
 Pixel (x, y) has its centre at (x + 1/2, y + 1/2) in window coordinates (GL 4.6 section 14.5.1). Two ways:
 - every pixel near the segments (segment_neighbourhood, near_mask): candidates enumerated per segment along its
   major axis (a few rows per column), so the cost grows with the segments' length, never with (pixels x segments);
-- given pixels only (box_pairs, near_points, near_any: the comparator asks at the pixels that differ): the
+- given pixels only (boxes_holding, near_points, near_any: the comparator asks at the pixels that differ): the
   primitives' boxes binned into tiles, each pixel testing its tile's, so the cost grows with the pixels asked and
   the primitives near them, never with the image.
 """
@@ -105,7 +105,7 @@ SMALL_PAIRS = 1 << 14  # below this many (pixel, box) pairs every pair is tested
 
 
 def _tile_pairs(pids, width: int, height: int, lo=None, hi=None, p0=None, p1=None, radius: float = 0.0,
-                any_only: bool = False):
+                any_only: bool = False, per_box: bool = False):
     """kernels.tile_pairs: the boxes [lo[i], hi[i]] ((n, 2) window coordinates, inclusive), or those of segments
     p0[i] -> p1[i] grown by radius, binned into TILE x TILE tiles (one tile holding every box where a handful of
     pixels and boxes test every pair)."""
@@ -116,19 +116,17 @@ def _tile_pairs(pids, width: int, height: int, lo=None, hi=None, p0=None, p1=Non
               ) if segments else (none, none)
     from . import kernels  # numba: imported on first use, not with the package
     return kernels.tile_pairs(np.asarray(pids, np.int64), width, height, lo, hi, p0, p1, float(radius), segments,
-                              any_only, TILE, SMALL_PAIRS)
+                              any_only, per_box, TILE, SMALL_PAIRS)
 
 
-def box_pairs(pids: np.ndarray, lo: np.ndarray, hi: np.ndarray, width: int, height: int
-              ) -> tuple[np.ndarray, np.ndarray]:
-    """(query row, box) for every box [lo[i], hi[i]] ((n, 2) window coordinates, inclusive) holding the centre of
-    pixel pids[row], in no particular order: the boxes are binned into TILE x TILE tiles once, and each pixel tests
-    only its tile's, so the cost grows with the queried pixels and the boxes near them, never with the image."""
-    empty = np.zeros(0, np.int64)
+def boxes_holding(pids: np.ndarray, lo: np.ndarray, hi: np.ndarray, width: int, height: int) -> np.ndarray:
+    """The sorted indices of the boxes [lo[i], hi[i]] ((n, 2) window coordinates, inclusive) that hold the centre of
+    one of the pixels pids: the boxes are binned into TILE x TILE tiles once, each pixel tests its tile's, and a
+    box is tested until a pixel is found in it, so the cost grows with the pixels asked and the boxes near them,
+    never with the image."""
     if len(pids) == 0 or len(lo) == 0:
-        return empty, empty.copy()
-    row, box, _, _ = _tile_pairs(pids, width, height, lo, hi)
-    return row, box
+        return np.zeros(0, np.int64)
+    return np.flatnonzero(_tile_pairs(pids, width, height, lo, hi, per_box=True)[3])
 
 
 def near_points(pids: np.ndarray, p0: np.ndarray, p1: np.ndarray, radius: float, width: int, height: int
