@@ -15,6 +15,17 @@ import numpy as np
 from numba import njit
 
 
+@njit(cache=True, inline="always")
+def _perspective(weights, inv_w, p, wv):
+    # wv = weights * inv_w[p] / their sum (error_model._interpolate's order: the products, their sum, each divided)
+    total = 0.0
+    for v in range(len(wv)):
+        wv[v] = weights[v] * inv_w[p, v]
+        total += wv[v]
+    for v in range(len(wv)):
+        wv[v] = wv[v] / total
+
+
 @njit(cache=True)
 def interpolate(inv_w, table, index, weights, columns):
     """(n, len(columns)): table[index[i]] ((k, m) per primitive) weighted by weights[i] * inv_w[index[i]],
@@ -25,12 +36,7 @@ def interpolate(inv_w, table, index, weights, columns):
     wv = np.empty(k)
     for i in range(n):
         p = index[i]
-        total = 0.0
-        for v in range(k):
-            wv[v] = weights[i, v] * inv_w[p, v]
-            total += wv[v]
-        for v in range(k):
-            wv[v] = wv[v] / total
+        _perspective(weights[i], inv_w, p, wv)
         for j in range(len(columns)):
             c = columns[j]
             acc = wv[0] * table[p, 0, c]
@@ -66,12 +72,7 @@ def shifted_difference(vertices, scale, inv_w, table, index, x, y, back, nominal
         px, py = x[i] + 0.5 + step_x, y[i] + 0.5 + step_y
         _barycentric(vertices[p, 0, 0] / scale, vertices[p, 0, 1] / scale, vertices[p, 1, 0] / scale,
                      vertices[p, 1, 1] / scale, vertices[p, 2, 0] / scale, vertices[p, 2, 1] / scale, px, py, w)
-        total_w = 0.0
-        for v in range(3):
-            wv[v] = w[v] * inv_w[p, v]
-            total_w += wv[v]
-        for v in range(3):
-            wv[v] = wv[v] / total_w
+        _perspective(w, inv_w, p, wv)
         first = 4 if back[i] else 0
         for j in range(4):
             c = first + j

@@ -389,12 +389,19 @@ def pairs_among(seg, pid, key_seg, key_pid, key_kept, n_pixels):
 
 
 @njit(cache=True, inline="always")
-def _group_at(s, major, e_lo, base, slot_group):
-    # the group of (segment s, major coordinate) in column_groups' slots, or -1
+def _slot_at(s, major, e_lo, base):
+    # the slot of (segment s, major coordinate) in column_groups' slots, or -1 outside the segment's range
     offset = major - e_lo[s] + 1
     if offset < 0 or offset >= base[s + 1] - base[s]:
         return -1
-    return slot_group[base[s] + offset]
+    return base[s] + offset
+
+
+@njit(cache=True, inline="always")
+def _group_at(s, major, e_lo, base, slot_group):
+    # the group of (segment s, major coordinate) in column_groups' slots, or -1
+    k = _slot_at(s, major, e_lo, base)
+    return -1 if k < 0 else slot_group[k]
 
 
 @njit(cache=True, inline="always")
@@ -417,10 +424,9 @@ def correspondence(seg, x, y, m, n, may_seg, may_m, e_lo, e_hi, base, slot_group
     n_seg = len(e_lo)
     fill = np.zeros(len(slot_group), np.int64)
     for i in range(len(may_seg)):
-        s = may_seg[i]
-        offset = may_m[i] - e_lo[s] + 1
-        if 0 <= offset < base[s + 1] - base[s]:
-            fill[base[s] + offset] += 1
+        k = _slot_at(may_seg[i], may_m[i], e_lo, base)
+        if k >= 0:
+            fill[k] += 1
     rows = len(seg)
     ends_ok = np.zeros(rows, np.bool_)
     for i in range(rows):
