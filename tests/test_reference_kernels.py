@@ -176,3 +176,30 @@ def test_the_comparators_triangle_walk_lists_what_triangle_fragments_lists(tie_r
         mask = np.zeros(W * H, bool)
         mask[xy[:, 1] * W + xy[:, 0]] = True
         assert np.array_equal(raster.footprint(subset, tie_rule), mask), trial
+
+
+@pytest.mark.parametrize("bits", [2, 4, 8])
+def test_line_fragment_list_is_the_wide_line_fragments_of_lines_py(bits):
+    # the comparator's fragment lists (kernels.line_fragment_list) against lines.py, fragment for fragment and in
+    # order: random segments, negative and far coordinates, axis-aligned and diagonal ones, points on diamond
+    # corners and centres, zero-length segments, widths 1 to 5
+    from glconform.reference import kernels
+    from glconform.reference.lines import wide_line_fragments
+    s = 1 << bits
+    rng = np.random.default_rng(bits)
+    corners = np.array([[0, 0], [s // 2, 0], [0, s // 2], [s // 2, s // 2], [s, s // 2], [s // 4, 3 * s // 4]])
+    a = np.concatenate([rng.integers(-40 * s, 200 * s, (300, 2)), corners[rng.integers(0, 6, 200)] +
+                        s * rng.integers(-3, 30, (200, 2))])
+    d = np.concatenate([rng.integers(-60 * s, 60 * s, (300, 2)), s * rng.integers(-4, 5, (200, 2)) +
+                        corners[rng.integers(0, 6, 200)] * rng.integers(0, 2, (200, 1))])
+    d[::17] = 0                      # points
+    d[1::13, 1] = 0                  # horizontal
+    d[2::11] = d[2::11, :1]          # diagonals
+    vertices = np.stack([a, a + d], axis=1).astype(np.int64)
+    for width in (1, 2, 3, 5):
+        seg, xy = kernels.line_fragment_list(vertices, bits, width)
+        want_seg, want_xy = wide_line_fragments(vertices[:, 0], vertices[:, 1], width, bits)
+        assert np.array_equal(seg, want_seg) and np.array_equal(xy, want_xy), width
+    assert len(seg) > 10 * len(vertices)
+    empty = kernels.line_fragment_list(np.zeros((0, 2, 2), np.int64), bits, 1)
+    assert empty[0].shape == (0,) and empty[1].shape == (0, 2)

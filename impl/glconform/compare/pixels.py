@@ -123,7 +123,7 @@ class LineRaster:
         if self._fragments is None:
             lines, viewport = self.lines, (self.width, self.height)
             self._fragments = memoized_arrays(lines, (self.line_width, self.bits) + viewport, lambda: segment_fragments(
-                lines.vertices, lines.exact_ends, self.line_width, self.bits, viewport))
+                lines.vertices, lines.exact_ends, self.line_width, self.bits, viewport, compiled=True))
         return self._fragments
 
     def in_view(self) -> np.ndarray:

@@ -288,6 +288,64 @@ def _column_fragment(col0, cdir, n0, nstep, den, up, step, x_major):
     return (col, row) if x_major else (row, col)
 
 
+@_jit
+def line_fragment_list(vertices, bits, line_width):
+    """lines.wide_line_fragments of (n, 2, 2) snapped vertices (all within int64): (segment, (k, 2) x y) of every
+    fragment, in the viewport or not, each segment's in order from a to b (those of one step: w along the minor
+    axis). Two walks of _line_steps: count, then fill."""
+    count = _line_steps(vertices, bits, line_width, np.empty(0, np.int64), np.empty((0, 2), np.int64))
+    seg = np.empty(count, np.int64)
+    xy = np.empty((count, 2), np.int64)
+    _line_steps(vertices, bits, line_width, seg, xy)
+    return seg, xy
+
+
+@numba.njit(error_model="numpy", nogil=True)
+def _line_steps(vertices, bits, line_width, seg, xy):
+    """The fragments of line_fragment_list: their number, written into seg and xy where those have room."""
+    s = np.int64(1) << bits
+    fill = len(seg) > 0
+    k = 0
+    for p in range(len(vertices)):
+        ax, ay, bx, by = vertices[p, 0, 0], vertices[p, 0, 1], vertices[p, 1, 0], vertices[p, 1, 1]
+        x_major, col0, cdir, n0, nstep, den, up, sx, sy, extra, last = _line_walk(ax, ay, bx, by, s,
+                                                                                          line_width)
+        if not fill:
+            k += (last + extra) * line_width
+            continue
+        for m in range(last + extra):
+            fx, fy = (sx, sy) if m < extra else _column_fragment(col0, cdir, n0, nstep, den, up, m - extra, x_major)
+            for w in range(line_width):
+                seg[k] = p
+                xy[k, 0], xy[k, 1] = (fx, fy + w) if x_major else (fx + w, fy)
+                k += 1
+    return k
+
+
+@_inline
+def _line_walk(ax, ay, bx, by, s, line_width):
+    """One segment's steps (lines.diamond_exit_fragments of the segment moved by -(w - 1)/2 along its minor axis,
+    lines.wide_line_fragments): (x_major, col0, cdir, n0, nstep, den, up, start x, start y, 1 where the diamond
+    holding p_a comes first, column fragments taken), the column fragments those of _column_fragment."""
+    shift = (line_width - 1) * s // 2
+    if abs(bx - ax) >= abs(by - ay):
+        ay, by = ay - shift, by - shift
+    else:
+        ax, bx = ax - shift, bx - shift
+    count, x_major, col0, cdir, n0, nstep, den, up = _segment_setup(ax, ay, bx, by, s)
+    sx, sy, start_in = _endpoint_diamond(ax, ay, s)
+    ex, ey, end_in = _endpoint_diamond(bx, by, s)
+    same_start = drop_last = False
+    if count > 0:
+        fx, fy = _column_fragment(col0, cdir, n0, nstep, den, up, 0, x_major)
+        same_start = fx == sx and fy == sy
+        fx, fy = _column_fragment(col0, cdir, n0, nstep, den, up, count - 1, x_major)
+        drop_last = end_in and fx == ex and fy == ey
+    # the diamond holding p_a comes first unless it is a column fragment or p_b's (half-open)
+    extra = 1 if start_in and not same_start and not (end_in and sx == ex and sy == ey) else 0
+    return x_major, col0, cdir, n0, nstep, den, up, sx, sy, extra, count - (1 if drop_last else 0)
+
+
 @_jit_parallel
 def draw_lines(vertices, z, inv_w, attrs, flat, sequence, bits, line_width, reverse, perspective, smooth,
                depth_test, depth_func, additive, image, zbuf, bands):
@@ -321,25 +379,12 @@ def _draw_lines_band(vertices, z, inv_w, attrs, flat, sequence, bits, line_width
         pa0, pa1 = ax / sf, ay / sf
         d0, d1 = (bx - ax) / sf, (by - ay) / sf
         length2 = max(d0 * d0 + d1 * d1, 1e-30)
-        shift = (line_width - 1) * s // 2  # wide lines: the segment moved by -(w-1)/2 along the minor axis
-        if abs(bx - ax) >= abs(by - ay):
-            ay, by = ay - shift, by - shift
-        else:
-            ax, bx = ax - shift, bx - shift
-        count, x_major, col0, cdir, n0, nstep, den, up = _segment_setup(ax, ay, bx, by, s)
-        sx, sy, start_in = _endpoint_diamond(ax, ay, s)
-        ex, ey, end_in = _endpoint_diamond(bx, by, s)
-        same_start = drop_last = False
-        if count > 0:
-            fx, fy = _column_fragment(col0, cdir, n0, nstep, den, up, 0, x_major)
-            same_start = fx == sx and fy == sy
-            fx, fy = _column_fragment(col0, cdir, n0, nstep, den, up, count - 1, x_major)
-            drop_last = end_in and fx == ex and fy == ey
-        extra = 1 if start_in and not same_start and not (end_in and sx == ex and sy == ey) else 0
+        x_major, col0, cdir, n0, nstep, den, up, sx, sy, extra, last = _line_walk(ax, ay, bx, by, s,
+                                                                                          line_width)
         for k in range(2):
             for c in range(4):
                 colour[k, c] = attrs[p, k, c] if smooth else _unorm8(flat[p, c])
-        for m in range(count - (1 if drop_last else 0) + extra):
+        for m in range(last + extra):
             fx, fy = (sx, sy) if m < extra else _column_fragment(col0, cdir, n0, nstep, den, up, m - extra, x_major)
             for k in range(line_width):  # lines.wide_line_fragments: w fragments along the minor axis
                 x, y = (fx, fy + k) if x_major else (fx + k, fy)

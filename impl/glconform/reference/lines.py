@@ -169,12 +169,19 @@ def wide_line_fragments(a: np.ndarray, b: np.ndarray, width: int, subpixel_bits:
 
 
 def segment_fragments(vertices: np.ndarray, exact_ends: dict[int, tuple[int, int, int, int]], width: int,
-                      subpixel_bits: int, view: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+                      subpixel_bits: int, view: tuple[int, int], compiled: bool = False
+                      ) -> tuple[np.ndarray, np.ndarray]:
     """The fragments of a Primitives' lines ((n, 2, 2) int64 snapped vertices), each segment's in order: lines
     clipped at the guard band (exact_ends: row -> the whole snapped segment) take the fragments of their whole
     segment over the viewport `view` = (width, height) and one column around it, the others all theirs (outside
-    the viewport too). Fragment coordinates are int64 (the far fragments are cut to the viewport's neighbourhood)."""
-    seg, xy = wide_line_fragments(vertices[:, 0], vertices[:, 1], width, subpixel_bits)
+    the viewport too). Fragment coordinates are int64 (the far fragments are cut to the viewport's neighbourhood).
+    compiled: the int64 segments by kernels.line_fragment_list (the same fragments; this module's functions are
+    what the tests hold it to)."""
+    if compiled:
+        from . import kernels  # imported on first use: importing numba takes ~0.7 s
+        seg, xy = kernels.line_fragment_list(np.ascontiguousarray(vertices, np.int64), subpixel_bits, width)
+    else:
+        seg, xy = wide_line_fragments(vertices[:, 0], vertices[:, 1], width, subpixel_bits)
     if not exact_ends:
         return seg, xy
     rows = np.array(sorted(exact_ends))
