@@ -174,6 +174,20 @@ def test_pairs_among_is_membership_of_the_kept_pairs():
     assert got.any() and not got.all()
 
 
+def test_column_totals_sum_the_weights_of_each_segment_and_column():
+    rng = np.random.default_rng(10)
+    seg, major, weight = _sorted_by_segment(rng, 500, 25, lambda k: rng.integers(-40, 40, k),
+                                            lambda k: rng.integers(0, 3, k))
+    got = kernels.column_totals(seg, major, weight)
+    totals = {}
+    for s, m, w in zip(seg.tolist(), major.tolist(), weight.tolist()):
+        totals[s, m] = totals.get((s, m), 0) + w
+    assert got.tolist() == [totals[s, m] for s, m in zip(seg.tolist(), major.tolist())]
+    assert got.max() > 2  # columns held more than once
+    with pytest.raises(ValueError, match="sorted by segment"):
+        kernels.column_totals(seg[::-1].copy(), major, weight)
+
+
 def test_correspondence_is_rule_1_written_out():
     """Per offset d: a fragment fails unless its shifted group holds its minor coordinate within one unit, or it lies
     just past an end (or its segment has no fragments) and within one unit of an end group (or endpoint pixel); an

@@ -7,6 +7,7 @@ gives (the same float operations in the same order, the same order of rows), wit
 - tile_pairs: the (pixel, box) pairs of point queries, boxes binned into tiles (compare.proximity);
 - column_groups: the diamond-exit fragments grouped by (segment, major coordinate) in dense slots (line_rules);
 - pairs_among: whether (segment, pixel) pairs are among others (line_rules' unmatched fragments);
+- column_totals: the hits per (segment, major coordinate) of the produced fragments (line_rules' rule 3);
 - correspondence: rule 1 under each major-axis offset (line_rules);
 - stable_order, segment_runs: a radix argsort; the runs of two arrays sorted by segment, side by side.
 Rows "sorted by segment" are checked (a ValueError otherwise): the per-segment kernels mark one segment's pixels at
@@ -369,6 +370,33 @@ def column_groups(seg, major, minor, use, n, far):
         frag_group[i] = slot_group[slot_of[i]]
     return (e_lo, e_hi, base, slot_group, g_slot, g_seg, lo[g_slot], hi[g_slot], used[g_slot], every[g_slot],
             frag_group)
+
+
+@njit(cache=True)
+def column_totals(seg, major, weight):
+    """Per row of (segment seg, major coordinate, weight), sorted by segment: the summed weight of the rows with the
+    same segment and major coordinate (np.bincount(inverse, weights=weight)[inverse] of their np.unique keys). One
+    segment at a time, its columns are counted in an array over its major range."""
+    _check_sorted(seg)
+    out = np.empty(len(seg), np.int64)
+    count = np.zeros(0, np.int64)
+    i = 0
+    while i < len(seg):
+        end = i
+        lo = hi = major[i]
+        while end < len(seg) and seg[end] == seg[i]:
+            lo, hi = min(lo, major[end]), max(hi, major[end])
+            end += 1
+        if hi - lo + 1 > len(count):
+            count = np.zeros(hi - lo + 1, np.int64)
+        for q in range(i, end):
+            count[major[q] - lo] += weight[q]
+        for q in range(i, end):
+            out[q] = count[major[q] - lo]
+        for q in range(i, end):
+            count[major[q] - lo] = 0
+        i = end
+    return out
 
 
 @njit(cache=True)

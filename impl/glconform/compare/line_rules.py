@@ -88,6 +88,7 @@ class LineContext:
     failed: set = field(default_factory=set)  # segments that break rule 1, 2 or 3
     segment_ids: np.ndarray | None = None  # each segment's index in the scene (a context of some of them only)
     _named: tuple | None = field(default=None, repr=False)  # what name() and prim() print, as Python values
+    _name_of: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self):
         self.violation = np.zeros(self.W * self.H, bool)
@@ -135,10 +136,15 @@ class LineContext:
         return self._named
 
     def name(self, i: int) -> str:
-        window, draw, primitive, x_major = self._names()
-        (ax, ay), (bx, by) = window[i][0][:2], window[i][1][:2]
-        return (f"segment {self.number(i)} (draw {int(draw[i])}, primitive {int(primitive[i])}: "
+        """How findings name segment i (each name made once: a segment may break several rules)."""
+        found = self._name_of.get(i)
+        if found is None:
+            window, draw, primitive, x_major = self._names()
+            (ax, ay), (bx, by) = window[i][0][:2], window[i][1][:2]
+            found = self._name_of[i] = (
+                f"segment {self.number(i)} (draw {int(draw[i])}, primitive {int(primitive[i])}: "
                 f"({ax:.2f}, {ay:.2f}) -> ({bx:.2f}, {by:.2f}), {'x' if x_major[i] else 'y'}-major)")
+        return found
 
     def prim(self, i: int) -> tuple[tuple[int, int], ...]:
         _, draw, primitive, _ = self._names()
@@ -285,17 +291,16 @@ class _SegmentRows:
             listed = np.arange(len(seg)) - self.bounds[seg] < MAX_FINDING_PIXELS
             xy = xy[listed]
             self.start = np.searchsorted(seg[listed], np.arange(n + 1)).tolist()
-        self.x, self.y = xy[:, 0].tolist(), xy[:, 1].tolist()
+        self.xy = list(zip(xy[:, 0].tolist(), xy[:, 1].tolist()))  # each (x, y) made once
 
     def count(self, i: int) -> int:
         return self._bounds[i + 1] - self._bounds[i]
 
     def first(self, i: int) -> tuple[int, int]:
-        return self.x[self.start[i]], self.y[self.start[i]]
+        return self.xy[self.start[i]]
 
     def pixels(self, i: int) -> tuple[tuple[int, int], ...]:
-        a, b = self.start[i], self.start[i + 1]
-        return tuple(zip(self.x[a:b], self.y[a:b]))
+        return tuple(self.xy[self.start[i]:self.start[i + 1]])
 
 
 def _rule1_findings(ctx: LineContext, segments: np.ndarray, offset: np.ndarray, far, near, missing) -> list[Finding]:
@@ -396,15 +401,17 @@ def rule3_columns(ctx: LineContext) -> list[Finding]:
     """Rule 3: no two fragments in one column (row); wide lines: at most `width` per column. A fragment another
     segment fits counts with the hits this one keeps in every reading (additive blending counts them)."""
     findings = []
-    # (segment, major) keys of every segment's fragments at once, summing the hits kept: the crowded columns
+    # the hits kept per (segment, major) of every segment's fragments at once: the crowded columns
     xy_a = np.stack([ctx.a_pid % ctx.W, ctx.a_pid // ctx.W], axis=1)
-    keys, where = np.unique(ctx.a_seg * _KEY + ctx.major(ctx.a_seg, xy_a)[0] + _OFF, return_inverse=True)
-    per_key = np.bincount(where.reshape(-1), weights=ctx.a_kept, minlength=len(keys)).astype(np.int64)
-    crowded_keys = keys[per_key > ctx.width]  # sorted: by segment, then column
-    crowded_counts = per_key[per_key > ctx.width]
-    if not len(crowded_keys):
+    a_major = ctx.major(ctx.a_seg, xy_a)[0]
+    from . import kernels  # numba: imported on first use, not with the package
+    per_row = kernels.column_totals(ctx.a_seg, a_major, ctx.a_kept)
+    crowded_row = per_row > ctx.width
+    if not crowded_row.any():
         return findings
-    crowded_row = per_key[where.reshape(-1)] > ctx.width
+    # sorted: by segment, then column
+    crowded_keys, first = np.unique(ctx.a_seg[crowded_row] * _KEY + a_major[crowded_row] + _OFF, return_index=True)
+    crowded_counts = per_row[crowded_row][first]
     key_seg = crowded_keys // _KEY
     e_crowded = ctx.groups.marked(key_seg, crowded_keys - key_seg * _KEY - _OFF)[ctx.groups.slot_of_fragment()]
     key_bounds = np.searchsorted(key_seg, np.arange(ctx.n_seg + 1))
