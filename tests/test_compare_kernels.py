@@ -103,8 +103,10 @@ def test_fits_near_is_within_one_unit_of_a_fragment_of_the_same_segment(W, H):
 
 def test_stable_order_is_numpys_stable_argsort():
     rng = np.random.default_rng(6)
+    wide = np.array([-2 ** 62, 2 ** 62, 0, 5, 5, -2 ** 62, 2 ** 63 - 1, -2 ** 63])  # a span past int64's range
     for keys in (rng.integers(0, 5, 1000), rng.integers(-10 ** 12, 10 ** 12, 1000), np.zeros(3, np.int64),
-                 np.array([7]), np.zeros(0, np.int64)):
+                 np.array([7]), np.zeros(0, np.int64), rng.integers(0, 2049, 3000), wide,
+                 rng.integers(-2 ** 63, 2 ** 63 - 1, 3000)):
         assert np.array_equal(kernels.stable_order(keys.astype(np.int64)), np.argsort(keys, kind="stable"))
 
 

@@ -91,33 +91,34 @@ RADIX_BITS = 11  # digits of the stable radix sort (a 2048-entry histogram stays
 @njit(cache=True)
 def stable_order(keys):
     """np.argsort(keys, kind="stable") of integer keys: a least-significant-digit radix sort of keys - min, so
-    the cost follows the rows and the number of digits of the key range, never the range itself."""
+    the cost follows the rows and the number of digits of the key range, never the range itself. Each pass
+    scatters the previous order (the first, the rows) by one digit of their keys."""
     n = len(keys)
-    order = np.arange(n)
     if n < 2:
-        return order
+        return np.arange(n)
     lo = keys.min()
     span = keys.max() - lo
-    digits = keys - lo
-    other = np.empty(n, np.int64)
-    other_digits = np.empty(n, np.int64)
     size = 1 << RADIX_BITS
+    mask = size - 1
+    order = np.empty(n, np.int64)
+    previous = np.empty(n, np.int64)
+    count = np.empty(size + 1, np.int64)
     shift = 0
-    while (span >> shift) > 0:
-        count = np.zeros(size + 1, np.int64)
+    while True:
+        count[:] = 0
         for i in range(n):
-            count[((digits[i] >> shift) & (size - 1)) + 1] += 1
+            count[((keys[i] - lo) >> shift & mask) + 1] += 1
         for d in range(size):
             count[d + 1] += count[d]
         for i in range(n):
-            d = (digits[i] >> shift) & (size - 1)
-            other[count[d]] = order[i]
-            other_digits[count[d]] = digits[i]
+            r = i if shift == 0 else previous[i]
+            d = (keys[r] - lo) >> shift & mask
+            order[count[d]] = r
             count[d] += 1
-        order, other = other, order
-        digits, other_digits = other_digits, digits
         shift += RADIX_BITS
-    return order
+        if shift >= 64 or (span >> shift) == 0:  # a span past 2^63 wraps negative: then all 64 bits, unsigned
+            return order
+        order, previous = previous, order
 
 
 @njit(cache=True)

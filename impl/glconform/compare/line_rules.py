@@ -448,6 +448,10 @@ def allowed_deviations(ctx: LineContext) -> list[tuple[Finding, np.ndarray]]:
     segments = [i for i in ctx.touched[deviating[ctx.touched]].tolist() if i not in ctx.failed]
     if not segments:
         return []
+    at = np.asarray(segments)
+    listed = np.zeros(ctx.n_seg, bool)  # only the rows of the segments named here
+    listed[at] = True
+    extra, missing = extra & listed[ctx.a_seg], missing & listed[ctx.seg_e]
     # every segment's rows at once (a_* and seg_e are sorted by segment): an extra fragment is moved where its
     # column (row) holds an omitted one, an omitted one lost to an extra one in its column
     g = ctx.groups
@@ -464,7 +468,6 @@ def allowed_deviations(ctx: LineContext) -> list[tuple[Finding, np.ndarray]]:
                                             ("extra", ctx.a_seg, a_xy, ctx.a_pid, extra & ~moved),
                                             ("lost", ctx.seg_e, ctx.xy_e, ctx.pid_e, lost),
                                             ("omitted", ctx.seg_e, ctx.xy_e, ctx.pid_e, missing & ~lost))}
-    at = np.asarray(segments)
     total = _per_segment(ctx.a_hits, ctx.a_bounds, at).tolist()
     want = _per_segment(ctx.use_e, ctx.groups.e_bounds, at).tolist()
     out = []
