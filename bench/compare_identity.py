@@ -4,11 +4,12 @@ a fixed set of differing image pairs, then check a later version of the package 
     python bench/compare_identity.py record before.json     # on the version before the change
     python bench/compare_identity.py check before.json      # on the version after it: names every pair that differs
 
-The pairs: every lines, triangles and examples scene of the suite, the reference (8 subpixel bits, top-left) against
-the textbook backends' and (where available) llvmpipe's and softpipe's images, the reference at 4 subpixel bits and with the bottom-left tie rule, scattered small
-errors and a one-pixel shift; and bench.py's 1024^2 x 2000 random scenes with 3% differing. The pairs are made by the
-version that runs, so run both versions with the same reference (a comparator change only). A speed change must keep
-this check at zero differences; a rule change shows here which verdicts it changes."""
+The pairs: every lines, triangles, lighting and examples scene of the suite, the reference (8 subpixel bits,
+top-left) against the textbook backends' and (where available) llvmpipe's and softpipe's images, the reference at 4
+subpixel bits and with the bottom-left tie rule, scattered small errors and a one-pixel shift; and bench.py's 1024^2
+x 2000 random scenes with 3% differing. The pairs are made by the version that runs, so run both versions with the
+same reference (a comparator change only). A speed change must keep this check at zero differences; a rule change
+shows here which verdicts it changes."""
 
 from __future__ import annotations
 
@@ -59,7 +60,7 @@ def differing_images(scene, expected, gl):
 def pairs():
     """(key, scene, expected, actual) of every pair, the identical ones left out."""
     gl = gl_backends()
-    for scene in suite_scenes(["lines", "triangles", "examples"]):
+    for scene in suite_scenes(["lines", "triangles", "lighting", "examples"]):
         expected = render(scene, BITS)
         for label, actual in differing_images(scene, expected, gl):
             if not np.array_equal(expected, actual):

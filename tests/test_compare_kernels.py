@@ -1,4 +1,4 @@
-"""The comparator's compiled kernels (compare.kernels) and array helpers against independent computations written
+"""The comparator's compiled kernels (compare.kernels, compare.interpolation_kernels) and array helpers against independent computations written
 out here: every pixel against every segment, a lexicographic sort, every fragment against every pixel, numpy's own
 sorts."""
 
@@ -242,3 +242,21 @@ def test_correspondence_is_rule_1_written_out():
     assert bad_a.tolist() == [want_a[want_best[s]][i] for i, s in enumerate(seg.tolist())]
     assert bad_g.tolist() == [want_g[want_best[s]][k] for k, (s, _) in enumerate(keys)]
     assert 0 < sum(map(sum, want_g)) < 3 * len(keys) and any(fills.get(key) == 1 for key in keys)  # fills count
+
+
+def test_widened_rgba8_is_the_interval_grown_by_its_terms_clipped_and_quantized():
+    from glconform.compare.interpolation_kernels import widened_rgba8
+    rng = np.random.default_rng(8)
+    lo = rng.uniform(-0.1, 1.1, (200, 8))[:, 2:6]  # columns of a wider table, as the fragments' values are
+    hi = lo + rng.uniform(0, 0.1, (200, 4))
+    nominal, gradient = rng.uniform(0, 1, (200, 4)), rng.uniform(0, 0.05, (200, 4))
+    lo[0, 0], gradient[1, 1], hi[2, 2], lo[3, 3] = np.nan, np.inf, np.inf, -np.inf
+    position, size, relative, fixed = 0.25, 2048, 2.0 ** -21, 0.5 / 255
+    got_lo, got_hi = widened_rgba8(lo, hi, nominal, gradient, position, size, relative, fixed)
+    side = position * gradient + relative * (np.abs(nominal) + gradient * size)
+    with np.errstate(invalid="ignore"):
+        want_lo = np.floor(np.clip(lo - side - fixed, 0, 1) * 255).astype(np.int64)  # truncated
+        want_hi = np.floor(np.clip(hi + side + fixed, 0, 1) * 255 + 0.5).astype(np.int64)  # rounded
+    assert want_lo[0, 0] == np.iinfo(np.int64).min and want_hi[1, 1] == 255 and want_lo[3, 3] == 0
+    assert np.array_equal(got_lo, want_lo) and np.array_equal(got_hi, want_hi)
+    assert (want_lo != np.floor(np.clip(lo, 0, 1) * 255)).any()  # the terms matter here

@@ -211,19 +211,26 @@ _SIDES = 2  # vertex tables hold [front lo, front hi, front nominal, back lo, ba
 
 @dataclass
 class TermParts:
-    """What varies between fragments in the terms of their intervals ((k, 4) each, colour units): the lighting
-    interval's width, and the interpolation and barycentric errors added on each side."""
+    """What varies between fragments in the terms of their intervals, written out for one fragment at a time: the
+    lighting interval's width, and the interpolation and barycentric errors added on each side (_widen)."""
 
-    lighting: np.ndarray
-    interpolation: np.ndarray
-    barycentric: np.ndarray
+    fragments: "_Fragments"
+    position_px: float
+    size: int
+
+    def __len__(self) -> int:
+        return len(self.fragments.lo)
 
     def at(self, row: int, channel: int) -> list[float]:
         """The LSB each of TERMS adds to the width of one fragment's interval, in one channel (the line gradient
         is the pixel's, not the fragment's: 0 here)."""
-        return [float(self.lighting[row, channel]) * 255.0, 2 * VERTEX_FIXED_POINT,
-                2 * float(self.interpolation[row, channel]) * 255.0, 2 * float(self.barycentric[row, channel]) * 255.0,
-                1.0, 0.0]
+        from . import interpolation_kernels  # numba: imported on first use, not with the package
+        f = self.fragments
+        lighting = float(f.hi[row, channel] - f.lo[row, channel])
+        interp, bary = interpolation_kernels.interval_terms(float(f.gradient[row, channel]),
+                                                            float(f.nominal[row, channel]), self.position_px,
+                                                            self.size, BARYCENTRIC_ERROR)
+        return [lighting * 255.0, 2 * VERTEX_FIXED_POINT, 2 * interp * 255.0, 2 * bary * 255.0, 1.0, 0.0]
 
 
 @dataclass
@@ -246,10 +253,10 @@ class PixelBounds:
         if len(at):
             f = int(at[np.argmax(self.order[at])])
             for part in self.terms:  # the part holding row f
-                if f < len(part.lighting):
+                if f < len(part):
                     out.update({name: round(v, 3) for name, v in zip(TERMS, part.at(f, channel))})
                     break
-                f -= len(part.lighting)
+                f -= len(part)
         if self.line_gradient is not None:
             out["line gradient"] = float(2 * self.line_gradient[pixel])
         return out
@@ -416,14 +423,10 @@ def _gradient(scene, prims, table, index, xy, weights, bits, lines, nominal, inp
 
 def _widen(f: _Fragments, position_px: float, size: int) -> tuple[np.ndarray, np.ndarray, TermParts]:
     """Fragment intervals in RGBA8 (lo, hi) and what each term adds to their width."""
-    interp = position_px * f.gradient
-    bary = BARYCENTRIC_ERROR * (np.abs(f.nominal) + f.gradient * size)
-    fixed = VERTEX_FIXED_POINT / 255.0
-    lo = np.clip(f.lo - interp - bary - fixed, 0.0, 1.0)
-    hi = np.clip(f.hi + interp + bary + fixed, 0.0, 1.0)
-    lo8 = np.floor(lo * 255.0).astype(np.int64)           # an implementation may truncate
-    hi8 = np.floor(hi * 255.0 + 0.5).astype(np.int64)     # or round to nearest
-    return lo8, hi8, TermParts(f.hi - f.lo, interp, bary)
+    from . import interpolation_kernels  # numba: imported on first use, not with the package
+    lo8, hi8 = interpolation_kernels.widened_rgba8(f.lo, f.hi, f.nominal, f.gradient, float(position_px), int(size),
+                                                   BARYCENTRIC_ERROR, VERTEX_FIXED_POINT / 255.0)
+    return lo8, hi8, TermParts(f, float(position_px), int(size))
 
 
 def _grown(ids: np.ndarray, width: int, height: int) -> np.ndarray:

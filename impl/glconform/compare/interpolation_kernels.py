@@ -4,7 +4,9 @@ gathering a (fragments, vertices, columns) copy of the vertex table first.
 
 - interpolate: perspective-correct interpolation (14.6.1 eq. 14.9) of some columns of a per-vertex table;
 - shifted_difference: |c(centre + step) - c(centre)| of the nominal colour, one pixel over in x or y (the
-  interpolation term's gradient).
+  interpolation term's gradient);
+- widened_rgba8: the fragments' intervals widened by the error terms, in RGBA8 (error_model._widen), with
+  interval_terms, the two terms that vary per fragment, one channel at a time (also for the report's terms).
 """
 
 from __future__ import annotations
@@ -83,3 +85,38 @@ def shifted_difference(vertices, scale, inv_w, table, index, x, y, back, nominal
             elif math.isinf(d):
                 d = big
             total[i, j] += abs(d)
+
+
+@njit(cache=True)
+def interval_terms(gradient, nominal, position_px, size, barycentric_error):
+    """(interpolation, barycentric) error of one fragment channel, added on each side of its interval: the position
+    uncertainty times the gradient, and the relative barycentric error of the colour and its change across the
+    viewport (size pixels)."""
+    return position_px * gradient, barycentric_error * (abs(nominal) + gradient * size)
+
+
+INT64_MIN = np.iinfo(np.int64).min
+
+
+@njit(cache=True, inline="always")
+def _unit_rgba8(value, half):
+    # np.floor(np.clip(value, 0, 1) * 255 + half).astype(np.int64), NaN to int64's minimum as numpy's cast gives
+    if math.isnan(value):
+        return INT64_MIN
+    return np.int64(math.floor(min(max(value, 0.0), 1.0) * 255.0 + half))
+
+
+@njit(cache=True)
+def widened_rgba8(lo, hi, nominal, gradient, position_px, size, barycentric_error, fixed):
+    """(lo8, hi8): [lo - terms, hi + terms] per fragment and channel ((k, 4) colour units), the terms being
+    interval_terms and `fixed`, clipped to [0, 1] and in RGBA8, lo truncated (an implementation may truncate) and
+    hi rounded (or round to nearest)."""
+    k, channels = lo.shape
+    lo8 = np.empty((k, channels), np.int64)
+    hi8 = np.empty((k, channels), np.int64)
+    for i in range(k):
+        for j in range(channels):
+            interp, bary = interval_terms(gradient[i, j], nominal[i, j], position_px, size, barycentric_error)
+            lo8[i, j] = _unit_rgba8(lo[i, j] - interp - bary - fixed, 0.0)
+            hi8[i, j] = _unit_rgba8(hi[i, j] + interp + bary + fixed, 0.5)
+    return lo8, hi8
