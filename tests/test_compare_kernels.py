@@ -1,6 +1,6 @@
-"""The comparator's compiled kernels (compare.kernels, compare.interpolation_kernels) and array helpers against independent computations written
-out here: every pixel against every segment, a lexicographic sort, every fragment against every pixel, numpy's own
-sorts."""
+"""The comparator's compiled kernels (compare.kernels, compare.interpolation_kernels) and array helpers against
+independent computations written out here: every pixel against every segment, a lexicographic sort, every fragment
+against every pixel, numpy's own sorts."""
 
 from __future__ import annotations
 
