@@ -97,23 +97,32 @@ def transform(points: np.ndarray, matrix: np.ndarray) -> np.ndarray:
     return np.concatenate([points[a:b] @ matrix.T for a, b in zip(bounds[:-1], bounds[1:])])
 
 
-def _vertex_attributes(scene: Scene, draw: Draw, eye: np.ndarray, layout: AttributeLayout,
-                       reading: Reading = DEFAULT_READING) -> np.ndarray:
-    n = len(draw.positions)
-    _, colors, normals = vertex_arrays(draw)
-    colors = colors if colors is not None else np.ones((n, 4))
+def _vertex_attributes(scene: Scene, draws: tuple, eyes: list[np.ndarray], layout: AttributeLayout,
+                       reading: Reading = DEFAULT_READING) -> list[np.ndarray]:
+    """Each draw's per-vertex attributes (eyes: its vertices in eye coordinates). Lighting (GL 2.1 2.14.1) acts on
+    each vertex alone, under the scene's one lighting state: it is evaluated once over every draw's vertices."""
+    if not draws:
+        return []
+    arrays = [vertex_arrays(draw) for draw in draws]
+    counts = [len(eye) for eye in eyes]
+    colors = np.concatenate([c if c is not None else np.ones((n, 4)) for (_, c, _), n in zip(arrays, counts)])
     if scene.lighting is None:
         c = np.clip(colors, 0.0, 1.0)  # GL 2.1 section 2.14.8: colours are clamped when lighting is off
-        return np.concatenate([c, c], axis=1)
-    normals = normals if normals is not None else np.tile([0.0, 0.0, 1.0], (n, 1))
-    mv = np.asarray(scene.modelview, dtype=np.float64)
-    n_eye = eye_normals(scene.lighting, mv, normals)
-    if layout.stage == "fragment":
-        return np.concatenate([eye, n_eye, colors], axis=1)
-    front = sum(shade(scene.lighting, eye, n_eye, colors, back=False, reading=reading))
-    back = (sum(shade(scene.lighting, eye, n_eye, colors, back=True, reading=reading)) if scene.lighting.two_side
-            else front)
-    return np.concatenate([front, back], axis=1)
+        attrs = np.concatenate([c, c], axis=1)
+    else:
+        mv = np.asarray(scene.modelview, dtype=np.float64)
+        # the normals' products stay one per draw (a one-row product takes numpy's vector path: see transform)
+        n_eye = np.concatenate([eye_normals(scene.lighting, mv, nor if nor is not None else
+                                            np.tile([0.0, 0.0, 1.0], (n, 1))) for (_, _, nor), n in zip(arrays, counts)])
+        eye = np.concatenate(eyes)
+        if layout.stage == "fragment":
+            attrs = np.concatenate([eye, n_eye, colors], axis=1)
+        else:
+            front = sum(shade(scene.lighting, eye, n_eye, colors, back=False, reading=reading))
+            back = (sum(shade(scene.lighting, eye, n_eye, colors, back=True, reading=reading))
+                    if scene.lighting.two_side else front)
+            attrs = np.concatenate([front, back], axis=1)
+    return np.split(attrs, np.cumsum(counts)[:-1])
 
 
 def _assemble(mode: str, n: int) -> np.ndarray:
@@ -354,12 +363,11 @@ def _window_primitives(scene: Scene, subpixel_bits: int, reading: Reading
     mv = np.asarray(scene.modelview, dtype=np.float64)
     parts = {2: [], 3: []}
     order = 0
-    for di, draw in enumerate(scene.draws):
-        pos = vertex_arrays(draw)[0]
-        eye = transform(pos, mv)
+    eyes = [transform(vertex_arrays(draw)[0], mv) for draw in scene.draws]
+    for di, (draw, eye, attrs) in enumerate(zip(scene.draws, eyes,
+                                                _vertex_attributes(scene, scene.draws, eyes, layout, reading))):
         clip = transform(eye, proj)
-        attrs = _vertex_attributes(scene, draw, eye, layout, reading)
-        idx = _assemble(draw.mode, len(pos))
+        idx = _assemble(draw.mode, len(eye))
         if len(idx) == 0:
             continue
         orders = order + np.arange(len(idx))
