@@ -97,7 +97,7 @@ def transform(points: np.ndarray, matrix: np.ndarray) -> np.ndarray:
     return np.concatenate([points[a:b] @ matrix.T for a, b in zip(bounds[:-1], bounds[1:])])
 
 
-def _vertex_attributes(scene: Scene, draws: tuple, eyes: list[np.ndarray], layout: AttributeLayout,
+def _vertex_attributes(scene: Scene, draws: tuple[Draw, ...], eyes: list[np.ndarray], layout: AttributeLayout,
                        reading: Reading = DEFAULT_READING) -> list[np.ndarray]:
     """Each draw's per-vertex attributes (eyes: its vertices in eye coordinates). Lighting (GL 2.1 2.14.1) acts on
     each vertex alone, under the scene's one lighting state: it is evaluated once over every draw's vertices."""
@@ -112,8 +112,9 @@ def _vertex_attributes(scene: Scene, draws: tuple, eyes: list[np.ndarray], layou
     else:
         mv = np.asarray(scene.modelview, dtype=np.float64)
         # the normals' products stay one per draw (a one-row product takes numpy's vector path: see transform)
-        n_eye = np.concatenate([eye_normals(scene.lighting, mv, nor if nor is not None else
-                                            np.tile([0.0, 0.0, 1.0], (n, 1))) for (_, _, nor), n in zip(arrays, counts)])
+        normals = [nor if nor is not None else np.tile([0.0, 0.0, 1.0], (n, 1))
+                   for (_, _, nor), n in zip(arrays, counts)]
+        n_eye = np.concatenate([eye_normals(scene.lighting, mv, nor) for nor in normals])
         eye = np.concatenate(eyes)
         if layout.stage == "fragment":
             attrs = np.concatenate([eye, n_eye, colors], axis=1)
