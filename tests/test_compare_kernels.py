@@ -260,3 +260,28 @@ def test_widened_rgba8_is_the_interval_grown_by_its_terms_clipped_and_quantized(
     assert want_lo[0, 0] == np.iinfo(np.int64).min and want_hi[1, 1] == 255 and want_lo[3, 3] == 0
     assert np.array_equal(got_lo, want_lo) and np.array_equal(got_hi, want_hi)
     assert (want_lo != np.floor(np.clip(lo, 0, 1) * 255)).any()  # the terms matter here
+
+
+def test_kept_by_segment_groups_the_kept_pairs_and_reads_who_else_fits_each_pixel():
+    rng = np.random.default_rng(9)
+    n, n_seg = 3000, 40
+    pid = np.sort(rng.integers(0, 500, n))
+    seg = rng.integers(0, n_seg, n)
+    fits, kept = rng.random(n) < 0.6, rng.random(n) < 0.5
+    act = np.isin(pid, np.flatnonzero(rng.random(500) < 0.8))  # the backend covers the pixel: one value per pixel
+    hits = rng.integers(1, 4, int(kept.sum()))
+    count_a = rng.integers(0, 5, 500)
+    got = kernels.kept_by_segment(pid, seg, fits, act, kept, hits, count_a, n_seg)
+    # written out: per kept pair the other covered pairs at its pixel that fit, then a stable sort by segment
+    rows = np.flatnonzero(kept)
+    others = np.array([int(np.sum(act & fits & (pid == pid[q]))) - int(fits[q]) for q in rows])
+    movable = others >= 1
+    keeps = np.where(movable, np.minimum(hits, np.maximum(count_a[pid[rows]] - others, 0)), hits)
+    order = np.argsort(seg[rows], kind="stable")
+    want = (seg[rows][order], pid[rows][order], hits[order], fits[rows][order], movable[order], keeps[order],
+            np.searchsorted(seg[rows][order], np.arange(n_seg + 1)))
+    for g, w in zip(got, want):
+        assert np.array_equal(g, w)
+    assert movable.any() and not movable.all() and (keeps < hits).any()
+    with pytest.raises(ValueError):
+        kernels.kept_by_segment(pid[::-1].copy(), seg, fits, act, kept, hits, count_a, n_seg)

@@ -3,6 +3,7 @@ gives (the same float operations in the same order, the same order of rows), wit
 
 - neighbourhood: the (segment, pixel) pairs within a radius, per segment, column, row (proximity.segment_neighbourhood);
 - candidate_order: the pairs grouped by pixel, those whose segment expects the pixel first (compare.lines);
+- kept_by_segment: the kept pairs, the backend's fragments, grouped by segment with their hits (compare.lines);
 - fits_near: whether a pixel is within one unit of one of its segment's diamond-exit fragments (line_rules);
 - tile_pairs: the (pixel, box) pairs of point queries, boxes binned into tiles (compare.proximity);
 - column_groups: the diamond-exit fragments grouped by (segment, major coordinate) in dense slots (line_rules);
@@ -197,6 +198,54 @@ def candidate_order(cs, cp, cd, exp_pid, exp_seg, exp_inner, n_pixels):
             position[c] = c - first
         first = a
     return order, expecting, inner, position
+
+
+@njit(cache=True)
+def kept_by_segment(pid, seg, fits, act, kept, hits, count_a, n_seg):
+    """compare.lines._assign's fragments: the kept candidate pairs (kept; pairs sorted by pixel; hits: per kept
+    pair, in order), grouped by segment (a counting sort: by pixel within one), each with its pixel, whether it fits
+    its segment, its hits, whether it is movable (another pair at its pixel that the backend covers (act) fits its
+    own segment) and the hits it keeps in every reading (a movable one: its hits less one per such other pair, of
+    the pixel's count_a); with the bounds of each segment's rows ((n_seg + 1,))."""
+    n = len(pid)
+    for q in range(1, n):
+        if pid[q] < pid[q - 1]:
+            raise ValueError("pairs must be sorted by pixel")
+    bounds = np.zeros(n_seg + 1, np.int64)
+    for q in range(n):
+        if kept[q]:
+            bounds[seg[q] + 1] += 1
+    for s in range(n_seg):
+        bounds[s + 1] += bounds[s]
+    k = bounds[n_seg]
+    out_seg = np.empty(k, np.int64)
+    out_pid = np.empty(k, np.int64)
+    out_hits = np.empty(k, np.int64)
+    out_fit = np.empty(k, np.bool_)
+    out_movable = np.empty(k, np.bool_)
+    out_kept = np.empty(k, np.int64)
+    at = bounds[:-1].copy()
+    h = 0  # the next kept pair's hits
+    first = 0
+    while first < n:
+        end = first
+        fitting = 0  # the pairs at this pixel that the backend covers and that fit their segment
+        while end < n and pid[end] == pid[first]:
+            if act[end] and fits[end]:
+                fitting += 1
+            end += 1
+        for q in range(first, end):
+            if not kept[q]:
+                continue
+            r = at[seg[q]]
+            at[seg[q]] += 1
+            others = fitting - (1 if fits[q] else 0)
+            out_seg[r], out_pid[r], out_hits[r], out_fit[r] = seg[q], pid[q], hits[h], fits[q]
+            out_movable[r] = others >= 1
+            out_kept[r] = min(hits[h], max(count_a[pid[q]] - others, 0)) if others >= 1 else hits[h]
+            h += 1
+        first = end
+    return out_seg, out_pid, out_hits, out_fit, out_movable, out_kept, bounds
 
 
 @njit(cache=True)

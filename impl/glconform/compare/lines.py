@@ -224,7 +224,7 @@ def _assign(ctx: LineContext, cand: _Candidates, count_a: np.ndarray) -> None:
     else:
         kept = act & (cand.expecting | (cand.rank == 0))
     rows = np.flatnonzero(kept)  # once, for the several arrays read there
-    a_seg, a_pid, a_fit = cand.seg[rows], cand.pid[rows], cand.fits[rows]
+    a_seg, a_pid = cand.seg[rows], cand.pid[rows]
     a_hits = np.ones(len(a_seg), np.int64)
     if ctx.additive and len(a_pid):
         given = np.bincount(a_pid, minlength=N)
@@ -232,17 +232,17 @@ def _assign(ctx: LineContext, cand: _Candidates, count_a: np.ndarray) -> None:
         a_hits += np.where(cand.rank[rows] == 0, rest, 0)
     # where segments cross or overlap, the image does not say which segment a fragment (or a hit) came from: a
     # fragment given to one segment that fits another is movable, and a pixel that fits a segment but went to
-    # another is optional for it; rules 1-3 hold if some reading of the image satisfies them
-    fit_count = np.bincount(cand.pid[act & cand.fits], minlength=N) if len(cand.pid) else np.zeros(N, np.int64)
-    a_movable = (fit_count[a_pid] - a_fit) >= 1
-    # the hits a segment keeps whatever the reading (rule 3): each other segment that fits the pixel may take one (a
+    # another is optional for it; rules 1-3 hold if some reading of the image satisfies them.
+    # The hits a segment keeps whatever the reading (rule 3): each other segment that fits the pixel may take one (a
     # second would be a duplicate of its own); without blending a pixel is one hit, so a movable one keeps none.
     # (Whether the other segment has room in that column is not asked: where three lines overlap, which of them
     # drew which pixel is a search this reading does not make, and a false duplicate would fail a conforming image.)
-    others = fit_count[a_pid] - a_fit
-    a_kept = np.where(a_movable, np.minimum(a_hits, np.maximum(count_a[a_pid] - others, 0)), a_hits)
+    from . import kernels  # numba: imported on first use, not with the package
+    (ctx.a_seg, ctx.a_pid, ctx.a_hits, ctx.a_fit, ctx.a_movable, ctx.a_kept,
+     ctx.a_bounds) = kernels.kept_by_segment(cand.pid, cand.seg, cand.fits, act, kept, a_hits, count_a, ctx.n_seg)
     spare = act & cand.fits & ~kept
-    ctx.optional = np.bincount(cand.seg[spare], minlength=ctx.n_seg)
+    spare_seg = cand.seg[spare]
+    ctx.optional = np.bincount(spare_seg, minlength=ctx.n_seg)
     # without blending a covered pixel may hold a fragment of every segment it fits. With additive blending its hits
     # are counted: one may be read as this segment's only if a segment it was given to can spare it (_spare_hits): a
     # crossing pixel read one hit short holds no fragment for the segment that lost it. A few passes let crossing
@@ -250,13 +250,9 @@ def _assign(ctx: LineContext, cand: _Candidates, count_a: np.ndarray) -> None:
     if ctx.additive and len(a_pid):
         end = cand.expecting[rows] & ~cand.inner[rows]
         spare &= _spare_hits(ctx, a_seg, a_pid, a_hits, end, cand, spare)
-    ctx.may_seg = np.concatenate([a_seg, cand.seg[spare]])
+        spare_seg = cand.seg[spare]
+    ctx.may_seg = np.concatenate([a_seg, spare_seg])
     ctx.may_pid = np.concatenate([a_pid, cand.pid[spare]])
-    from . import kernels  # numba: imported on first use, not with the package
-    ao = kernels.stable_order(a_seg)
-    ctx.a_seg, ctx.a_pid, ctx.a_hits = a_seg[ao], a_pid[ao], a_hits[ao]
-    ctx.a_fit, ctx.a_movable, ctx.a_kept = a_fit[ao], a_movable[ao], a_kept[ao]
-    ctx.a_bounds = np.searchsorted(ctx.a_seg, np.arange(ctx.n_seg + 1))
 
 
 def _spare_hits(ctx: LineContext, a_seg, a_pid, a_hits, end, cand: _Candidates, spare: np.ndarray,
