@@ -24,6 +24,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_scenes import random_scene  # noqa: E402
+from glconform.atomic import atomic_write_text  # noqa: E402
 from glconform.backends.base import BackendError  # noqa: E402
 from glconform.classic.backends import BresenhamBackend, DDABackend  # noqa: E402
 from glconform.compare import compare, default_tolerance  # noqa: E402
@@ -87,12 +88,18 @@ def main() -> int:
     parser.add_argument("mode", choices=("record", "check"))
     parser.add_argument("file", type=Path)
     args = parser.parse_args()
+    want = None
+    if args.mode == "check":  # read first: a bad record is said before minutes of comparing
+        try:
+            want = json.loads(args.file.read_text())
+        except (OSError, ValueError) as e:
+            print(f"{args.file}: not a record of compare_identity.py ({e})")
+            return 2
     got = {key: digest(scene, e, a) for key, scene, e, a in pairs()}
-    if args.mode == "record":
-        args.file.write_text(json.dumps(got, indent=0, sort_keys=True))
+    if want is None:
+        atomic_write_text(args.file, json.dumps(got, indent=0, sort_keys=True))
         print(f"recorded {len(got)} verdicts in {args.file}")
         return 0
-    want = json.loads(args.file.read_text())
     differ = sorted(k for k in want.keys() | got.keys() if want.get(k) != got.get(k))
     for key in differ:
         print(f"differs: {key}")
