@@ -6,8 +6,9 @@ a fixed set of differing image pairs, then check a later version of the package 
 
 The pairs: every lines, triangles, lighting and examples scene of the suite, the reference (8 subpixel bits,
 top-left) against the textbook backends' and (where available) llvmpipe's and softpipe's images, the reference at 4
-subpixel bits and with the bottom-left tie rule, scattered small errors and a one-pixel shift; and bench.py's 1024^2
-x 2000 random scenes with 3% differing. The pairs are made by the version that runs, so run both versions with the
+subpixel bits and with the bottom-left tie rule, scattered small errors and a one-pixel shift (these three also
+compared as from a backend of 4 subpixel bits: a wider position uncertainty); and bench.py's 1024^2 x 2000 random
+scenes with 3% differing. The pairs are made by the version that runs, so run both versions with the
 same reference (a comparator change only). A speed change must keep this check at zero differences; a rule change
 shows here which verdicts it changes."""
 
@@ -32,6 +33,8 @@ from glconform.reference import render  # noqa: E402
 from glconform.run import suite_scenes  # noqa: E402
 
 BITS = 8
+COARSE_BITS = 4  # a backend snapping to a coarser grid than the reference's
+COARSE_LABELS = ("bottom-left", "scattered", "shifted")
 
 
 def gl_backends() -> list:
@@ -59,25 +62,27 @@ def differing_images(scene, expected, gl):
 
 
 def pairs():
-    """(key, scene, expected, actual) of every pair, the identical ones left out."""
+    """(key, scene, expected, actual, the backend's subpixel bits) of every pair, the identical ones left out."""
     gl = gl_backends()
     for scene in suite_scenes(["lines", "triangles", "lighting", "examples"]):
         expected = render(scene, BITS)
         for label, actual in differing_images(scene, expected, gl):
             if not np.array_equal(expected, actual):
-                yield f"{scene.id} {label}", scene, expected, actual
+                yield f"{scene.id} {label}", scene, expected, actual, BITS
+                if label in COARSE_LABELS:
+                    yield f"{scene.id} {label} @{COARSE_BITS}", scene, expected, actual, COARSE_BITS
     for kind in ("lines", "triangles"):
         scene = random_scene(kind, 1024, 2000)
         expected = render(scene, BITS)
         actual = expected.copy()
         actual[::7, ::5, 0] ^= 3
-        yield f"{scene.id} 3%", scene, expected, actual
+        yield f"{scene.id} 3%", scene, expected, actual, BITS
     for backend in gl:
         backend.close()
 
 
-def digest(scene, expected, actual) -> str:
-    result = compare(scene, expected, actual, default_tolerance(scene), BITS, flip="never")
+def digest(scene, expected, actual, bits) -> str:
+    result = compare(scene, expected, actual, default_tolerance(scene), bits, reference_bits=BITS, flip="never")
     h = hashlib.sha256(json.dumps(result.verdict.to_dict(), sort_keys=True, default=str).encode())
     h.update(result.category_map.tobytes())
     return h.hexdigest()
@@ -95,7 +100,7 @@ def main() -> int:
         except (OSError, ValueError) as e:
             print(f"{args.file}: not a record of compare_identity.py ({e})")
             return 2
-    got = {key: digest(scene, e, a) for key, scene, e, a in pairs()}
+    got = {key: digest(scene, e, a, bits) for key, scene, e, a, bits in pairs()}
     if want is None:
         atomic_write_text(args.file, json.dumps(got, indent=0, sort_keys=True))
         print(f"recorded {len(got)} verdicts in {args.file}")

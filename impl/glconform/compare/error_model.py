@@ -442,27 +442,29 @@ def _grown(ids: np.ndarray, width: int, height: int) -> np.ndarray:
 _STEPS = ((1, 0), (-1, 0), (0, 1), (0, -1))
 
 
-def _edge_union(tris: Primitives, ids: np.ndarray, need: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-                covered: np.ndarray, position: float, W: int, H: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A pixel centre within the position uncertainty of a triangle edge (a tie included) may belong to the
-    triangle on either side (each implementation snaps the edge to its own grid and picks its own tie rule): its
-    bound also holds its covered 4-neighbours' bounds, which show the colour across the edge (flat shading, a
-    silhouette), and such a pixel that no reference fragment covers gets theirs as well as the clear colour.
-    lo, hi, covered: rows of the sorted pixel ids `need` (ids and their 4-neighbours); returns the rows of ids."""
-    w = tris.window[:, :, :2]
+def _edge_union(ids: np.ndarray, on_edge: np.ndarray, need: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                covered: np.ndarray, W: int, H: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A pixel centre within the position uncertainty of a triangle edge (a tie included; on_edge, rows of ids) may
+    belong to the triangle on either side (each implementation snaps the edge to its own grid and picks its own tie
+    rule): its bound also holds its covered 4-neighbours' bounds, which show the colour across the edge (flat
+    shading, a silhouette), and such a pixel that no reference fragment covers gets theirs as well as the clear
+    colour. lo, hi, covered: rows of the sorted pixel ids `need` (ids, and the 4-neighbours of those on an edge);
+    returns the rows of ids."""
     at = np.searchsorted(need, ids)
     out_lo, out_hi, out_cov = lo[at], hi[at], covered[at]
-    near = near_any(ids, w[:, [0, 1, 2]].reshape(-1, 2), w[:, [1, 2, 0]].reshape(-1, 2), position * np.sqrt(2.0),
-                    W, H)
+    rows = np.flatnonzero(on_edge)
+    edge_ids = ids[rows]
+    x, y = edge_ids % W, edge_ids // W
+    edge_lo, edge_hi, edge_cov = out_lo[rows], out_hi[rows], out_cov[rows]
     # uncovered pixels start from the clear colour (the backend may leave them uncovered too)
-    x, y = ids % W, ids // W
     for dx, dy in _STEPS:
         inside = (x + dx >= 0) & (x + dx < W) & (y + dy >= 0) & (y + dy < H)
-        src = np.searchsorted(need, np.where(inside, ids + dy * W + dx, ids))
-        take = near & inside & covered[src]
-        out_lo = np.where(take[:, None], np.minimum(out_lo, lo[src]), out_lo)
-        out_hi = np.where(take[:, None], np.maximum(out_hi, hi[src]), out_hi)
-        out_cov |= take
+        src = np.searchsorted(need, np.where(inside, edge_ids + dy * W + dx, edge_ids))
+        take = inside & covered[src]
+        edge_lo = np.where(take[:, None], np.minimum(edge_lo, lo[src]), edge_lo)
+        edge_hi = np.where(take[:, None], np.maximum(edge_hi, hi[src]), edge_hi)
+        edge_cov |= take
+    out_lo[rows], out_hi[rows], out_cov[rows] = edge_lo, edge_hi, edge_cov
     return out_lo, out_hi, out_cov
 
 
@@ -496,7 +498,13 @@ def pixel_bounds(scene: Scene, reference_bits: int, backend_bits: int | None,
     lines, tris, layout = primitives if primitives is not None and model is scene else \
         window_primitives(model, reference_bits)
     union = len(tris.order) > 0 and scene.blend == "none"
-    need = _grown(ids, W, H) if union else ids
+    if union:  # only a pixel on an edge takes its neighbours' bounds (_edge_union), so only theirs are evaluated
+        w = tris.window[:, :, :2]
+        on_edge = near_any(ids, w[:, [0, 1, 2]].reshape(-1, 2), w[:, [1, 2, 0]].reshape(-1, 2),
+                           position_uncertainty(backend_bits, reference_bits) * np.sqrt(2.0), W, H)
+        need = unique(np.concatenate([ids, _grown(ids[on_edge], W, H)]))
+    else:
+        need = ids
     wanted = np.zeros(W * H, bool)
     wanted[need] = True
     if raster is None or not raster.holds(tris.vertices, reference_bits):
@@ -529,8 +537,7 @@ def pixel_bounds(scene: Scene, reference_bits: int, backend_bits: int | None,
     if first is None:
         first = (np.zeros(0, np.int64), np.zeros(0, np.int64), [])
     if union:
-        lo, hi, covered = _edge_union(tris, ids, need, lo, hi, covered, position_uncertainty(backend_bits,
-                                                                                             reference_bits), W, H)
+        lo, hi, covered = _edge_union(ids, on_edge, need, lo, hi, covered, W, H)
     if line_gradient is not None:
         lo = np.clip(lo - line_gradient[ids][:, None].astype(np.int64), 0, 255)
         hi = np.clip(hi + line_gradient[ids][:, None].astype(np.int64), 0, 255)
