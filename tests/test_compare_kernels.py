@@ -285,3 +285,29 @@ def test_kept_by_segment_groups_the_kept_pairs_and_reads_who_else_fits_each_pixe
     assert movable.any() and not movable.all() and (keeps < hits).any()
     with pytest.raises(ValueError):
         kernels.kept_by_segment(pid[::-1].copy(), seg, fits, act, kept, hits, count_a, n_seg)
+
+
+@pytest.mark.parametrize("alpha_bits", [8, 0])
+def test_pixel_facts_are_the_per_channel_differences_written_out(alpha_bits):
+    from glconform.compare.pixels import pixel_facts
+    from glconform.scene import Draw, Scene
+    rng = np.random.default_rng(9)
+    scene = Scene(id="facts", width=S, height=S, draws=(Draw("lines", ((0, 0, 0), (1, 1, 0))),),
+                  clear_color=(0.2, 0.0, 1.0, 0.6))
+    clear = [51, 0, 255, 153]  # round(255 * c)
+    expected = rng.choice([0, 1, 51, 153, 254, 255], (S, S, 4)).astype(np.uint8)
+    expected[:5] = clear  # pixels at the clear colour, and off it in alpha only
+    expected[5] = clear[:3] + [7]
+    actual = expected.copy()
+    actual[::3, ::2] = rng.integers(0, 256, actual[::3, ::2].shape)
+    actual[7, :4, 3] ^= 255  # alpha only
+    f = pixel_facts(scene, expected, actual, alpha_bits=alpha_bits)
+    channels = 4 if alpha_bits else 3
+    for i, (e, a) in enumerate(zip(expected.reshape(-1, 4).tolist(), actual.reshape(-1, 4).tolist())):
+        a_read = a[:3] + ([a[3]] if channels == 4 else [e[3]])  # no destination alpha: never compared
+        assert f.expected[i].tolist() == e and f.actual[i].tolist() == a_read
+        assert f.diff[i] == max(abs(x - y) for x, y in zip(e, a_read)), i
+        assert f.covered_e[i] == (e != clear), i
+        assert f.covered_a[i] == (a[:channels] != clear[:channels]), i
+    assert f.expected.dtype == f.actual.dtype == f.diff.dtype == np.int16
+    assert f.diff.max() == 255 and 0 < f.covered_e.sum() < S * S and f.alpha_compared == (channels == 4)

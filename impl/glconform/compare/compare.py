@@ -195,7 +195,7 @@ def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: T
     has_lines, has_tris = len(lines.order) > 0, len(tris.order) > 0
     raster = TriangleRaster(tris.vertices, reference_bits, W, H)  # the triangles' fragments, rasterized once
     line_raster = LineRaster(scene, lines, reference_bits)  # the segments' fragments, rasterized once
-    covered, tri_foot = reference_coverage(scene, expected, line_raster, tris, raster, facts.differs)
+    covered, tri_foot = reference_coverage(scene, facts.covered_e, line_raster, tris, raster, facts.differs)
     facts = dataclasses.replace(facts, covered_e=covered)  # covered: the reference's fragments, never values
     findings: list[Finding] = []
     notes: list[str] = []

@@ -10,7 +10,8 @@ gives (the same float operations in the same order, the same order of rows), wit
 - pairs_among: whether (segment, pixel) pairs are among others (line_rules' unmatched fragments);
 - column_totals: the hits per (segment, major coordinate) of the produced fragments (line_rules' rule 3);
 - correspondence: rule 1 under each major-axis offset (line_rules);
-- stable_order, segment_runs: a radix argsort; the runs of two arrays sorted by segment, side by side.
+- stable_order, segment_runs: a radix argsort; the runs of two arrays sorted by segment, side by side;
+- pixel_differences: two images' widened copies, per-pixel difference and drawn masks in one pass (pixels.pixel_facts).
 Rows "sorted by segment" are checked (a ValueError otherwise): the per-segment kernels mark one segment's pixels at
 a time in an array of the viewport and clear them after.
 """
@@ -547,3 +548,36 @@ def correspondence(seg, x, y, m, n, may_seg, may_m, e_lo, e_hi, base, slot_group
     for gi in range(len(g_slot)):
         out_g[gi] = bad_g[best[g_seg[gi]], gi]
     return best, out_a, out_g
+
+
+@njit(cache=True)
+def pixel_differences(expected, actual, expected_words, actual_words, clear_word, compared):
+    """compare.pixels.pixel_facts' arrays of two (N, 4) RGBA8 images, given also as (N,) packed words: both images
+    as int16, the largest per-channel |expected - actual| of each pixel (int16), whether the expected pixel differs
+    from the clear colour's word and whether the actual pixel does in the compared bits (the word `compared`: all,
+    or all but alpha's, in which case the actual's alpha is replaced by the expected's)."""
+    n = expected.shape[0]
+    e16 = np.empty((n, 4), np.int16)
+    a16 = np.empty((n, 4), np.int16)
+    e_flat, a_flat = expected.reshape(-1), actual.reshape(-1)
+    e16_flat, a16_flat = e16.reshape(-1), a16.reshape(-1)
+    for k in range(4 * n):  # plain loops: vectorized
+        e16_flat[k] = e_flat[k]
+        a16_flat[k] = a_flat[k]
+    if compared != np.uint32(0xFFFFFFFF):
+        for i in range(n):
+            a16[i, 3] = e16[i, 3]
+    diff = np.zeros(n, np.int16)
+    drawn_e = np.empty(n, np.bool_)
+    drawn_a = np.empty(n, np.bool_)
+    for i in range(n):
+        drawn_e[i] = expected_words[i] != clear_word
+    for i in range(n):
+        drawn_a[i] = ((actual_words[i] ^ clear_word) & compared) != 0
+    for i in range(n):
+        if ((expected_words[i] ^ actual_words[i]) & compared) != 0:  # few pixels differ
+            d = 0
+            for c in range(4):
+                d = max(d, abs(e16[i, c] - a16[i, c]))
+            diff[i] = d
+    return e16, a16, diff, drawn_e, drawn_a

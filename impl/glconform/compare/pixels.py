@@ -164,17 +164,6 @@ def packed_rgba8(values: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(values, dtype=np.uint8).reshape(-1, 4).view(np.uint32).reshape(-1)
 
 
-def _channel_mask(channels: int) -> np.uint32:
-    """The bits of the first `channels` channels of a packed pixel."""
-    return np.array([[255] * channels + [0] * (4 - channels)], np.uint8).view(np.uint32)[0, 0]
-
-
-def _drawn(values: np.ndarray, clear: np.ndarray, channels: int) -> np.ndarray:
-    """(N,) bool: the RGBA8 pixels (N, 4) differ from the clear colour in their first `channels` channels."""
-    word = packed_rgba8(clear.astype(np.uint8)[None, :])[0]
-    return ((packed_rgba8(values) ^ word) & _channel_mask(channels)) != 0
-
-
 def footprint(scene: Scene, lines: LineRaster | None, tris: Primitives, raster: TriangleRaster, tie_rule: str,
               where: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(line pixels, triangle pixels): (N,) bool masks of the pixels where the reference has a fragment. With
@@ -196,14 +185,19 @@ def footprint(scene: Scene, lines: LineRaster | None, tris: Primitives, raster: 
     return line_mask, raster.footprint(subset, tie_rule)
 
 
-def reference_coverage(scene: Scene, expected: np.ndarray, lines: LineRaster, tris: Primitives, raster: TriangleRaster,
+def _channel_bits(channels: int) -> np.uint32:
+    """The bits of the first `channels` channels of a packed pixel."""
+    return np.array([[255] * channels + [0] * (4 - channels)], np.uint8).view(np.uint32)[0, 0]
+
+
+def reference_coverage(scene: Scene, drawn: np.ndarray, lines: LineRaster, tris: Primitives, raster: TriangleRaster,
                        where: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(covered, triangle footprint): where the reference drawn at the raster's subpixel bits has a fragment (exact
     at `where`, the pixels that differ, and their neighbours; see footprint). Centres exactly on an edge depend on
     the tie rule the expected image was rendered with (GL mandates none): it is the rule whose footprint holds
-    every pixel the expected image visibly draws (top-left unless another explains more). A pixel the expected
-    image draws outside every footprint is covered too (an expected image from elsewhere)."""
-    drawn = _drawn(np.ascontiguousarray(expected, dtype=np.uint8).reshape(-1, 4), clear_rgba8(scene), 4)
+    every pixel the expected image visibly draws (drawn: (N,) bool, its pixels other than the clear colour; top-left
+    unless another rule explains more). A pixel the expected image draws outside every footprint is covered too (an
+    expected image from elsewhere)."""
     asked = drawn if where is None else drawn & where
     line_mask, tri_mask = footprint(scene, lines, tris, raster, TIE_RULES[0], where)
     unexplained = int((asked & ~(line_mask | tri_mask)).sum())
@@ -218,25 +212,20 @@ def reference_coverage(scene: Scene, expected: np.ndarray, lines: LineRaster, tr
 
 
 def pixel_facts(scene: Scene, expected: np.ndarray, actual: np.ndarray, alpha_bits: int = 8) -> PixelFacts:
-    """The facts of two images. covered_e is read from the expected image's values here; compare() replaces it with
-    the reference's fragments (reference_coverage over the pixels that differ). alpha_bits 0: the actual image's
-    alpha is replaced by the expected's, so that nothing downstream compares it."""
+    """The facts of two images. covered_e is read from the expected image's values here (a channel other than the
+    clear colour's); compare() replaces it with the reference's fragments (reference_coverage over the pixels that
+    differ). alpha_bits 0: the actual image's alpha is replaced by the expected's, so that nothing downstream
+    compares it."""
+    from . import kernels  # numba: imported on first use, not with the package
     clear = clear_rgba8(scene)
+    channels = 4 if alpha_bits > 0 else 3
     e8 = np.ascontiguousarray(expected, dtype=np.uint8).reshape(-1, 4)
     a8 = np.ascontiguousarray(actual, dtype=np.uint8).reshape(-1, 4)
-    channels = 4 if alpha_bits > 0 else 3
-    covered_a = _drawn(a8, clear, channels)
-    if channels == 3:
-        a8 = a8.copy()
-        a8[:, 3] = e8[:, 3]
-    covered_e = _drawn(e8, clear, channels)
-    # the difference where the pixels differ at all (one word compare per pixel), else 0
-    at = np.flatnonzero(packed_rgba8(e8) != packed_rgba8(a8))
-    diff = np.zeros(len(e8), np.int16)
-    diff[at] = rgba8_difference(e8[at], a8[at])
-    return PixelFacts(width=scene.width, height=scene.height, clear=clear, expected=e8.astype(np.int16),
-                      actual=a8.astype(np.int16), diff=diff, covered_e=covered_e, covered_a=covered_a,
-                      additive=scene.blend == "additive", alpha_compared=channels == 4)
+    e16, a16, diff, covered_e, covered_a = kernels.pixel_differences(
+        e8, a8, packed_rgba8(e8), packed_rgba8(a8), packed_rgba8(clear.astype(np.uint8))[0], _channel_bits(channels))
+    return PixelFacts(width=scene.width, height=scene.height, clear=clear, expected=e16, actual=a16, diff=diff,
+                      covered_e=covered_e, covered_a=covered_a, additive=scene.blend == "additive",
+                      alpha_compared=channels == 4)
 
 
 def count_channel(unit: np.ndarray, clear: np.ndarray) -> np.ndarray:
