@@ -107,12 +107,17 @@ def _worst(facts: PixelFacts, cats: np.ndarray, failing: list[str]) -> PixelRepo
     """The pixel with the largest difference among those that failed the scene (else among all differing
     pixels); ties go to the first in row order from the bottom row (np.argmax on the (H, W) difference)."""
     diff = facts.diff
-    if not np.any(diff):
+    ids = np.flatnonzero(diff > 0)  # the pool among the differing pixels: the same first largest, fewer pixels
+    if not len(ids):
         return None
-    pool = category_mask(cats, [CATEGORY_INDEX[c] for c in failing]) if failing else diff > 0
-    if not pool.any():
-        pool = diff > 0
-    p = int(np.argmax(np.where(pool, diff, -1)))
+    if failing:
+        wanted = [CATEGORY_INDEX[c] for c in failing]
+        in_pool = category_mask(cats[ids], wanted)
+        if in_pool.any():
+            ids = ids[in_pool]
+        elif (pool := category_mask(cats, wanted)).any():  # failing only where the images agree: the first
+            ids = np.flatnonzero(pool)[:1]
+    p = int(ids[np.argmax(diff[ids])])
     return PixelReport(x=p % facts.width, y=p // facts.width, expected=_rgba(facts.expected[p]),
                        actual=_rgba(facts.actual[p]), difference=int(diff[p]), category=CATEGORIES[int(cats[p])])
 
@@ -234,7 +239,7 @@ def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: T
         tri_region[:] = True
 
     handled = np.zeros(W * H, bool)
-    allowance = np.zeros(W * H)  # extra LSB of the magnitude gate, per pixel (line colour gradients)
+    allowance = None  # (N,) extra LSB of the magnitude gate, per pixel (line colour gradients): lines only
     rules: set[str] = set()
     if has_lines:
         lr = classify_lines(scene, facts, line_raster, layout, line_region, tolerance.shading_lsb,
@@ -293,13 +298,14 @@ def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: T
                                 tuple((int(q % W), int(q // W)) for q in p[:1000])))
 
     if causes:  # the GL mistake whose rendering explains the failing pixels takes them over
-        cause = explain_causes(scene, expected, actual, facts, cats, allowance, tolerance, subpixel_bits,
+        cause = explain_causes(scene, expected, actual, facts, cats,
+                               np.zeros(W * H) if allowance is None else allowance, tolerance, subpixel_bits,
                                reference_bits, functools.partial(compare, alpha_bits=alpha_bits), FAILING, ALLOWED)
         if cause is not None:
             cats[cause.mask] = CATEGORY_INDEX[cause.category]
             findings.append(cause.finding)
             notes.append(cause.note)
-    per_category = np.bincount(cats[np.flatnonzero(cats)], minlength=len(CATEGORIES))  # "match" (0) not counted
+    per_category = np.bincount(cats[cats != 0], minlength=len(CATEGORIES))  # "match" (0) not counted
     counts = {CATEGORIES[i]: int(c) for i, c in enumerate(per_category) if i > 0 and c > 0}
     failing = []
     for name in FAILING:
