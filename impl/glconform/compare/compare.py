@@ -103,11 +103,12 @@ def _flip_stat(stats: dict, flip: str, verdict: str, expected, actual, diff2d) -
         stats["flip_mean"] = value
 
 
-def _worst(facts: PixelFacts, cats: np.ndarray, failing: list[str]) -> PixelReport | None:
+def _worst(facts: PixelFacts, cats: np.ndarray, failing: list[str], differing: np.ndarray) -> PixelReport | None:
     """The pixel with the largest difference among those that failed the scene (else among all differing
-    pixels); ties go to the first in row order from the bottom row (np.argmax on the (H, W) difference)."""
+    pixels, differing: their sorted flat ids); ties go to the first in row order from the bottom row (np.argmax on
+    the (H, W) difference)."""
     diff = facts.diff
-    ids = np.flatnonzero(diff > 0)  # the pool among the differing pixels: the same first largest, fewer pixels
+    ids = differing  # the pool among the differing pixels: the same first largest, fewer pixels
     if not len(ids):
         return None
     if failing:
@@ -187,11 +188,13 @@ def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: T
                           np.zeros((H, W), np.uint8), np.zeros((H, W), np.uint8))
     facts = pixel_facts(scene, expected, actual, alpha_bits=alpha_bits)
     cats = np.zeros(W * H, np.uint8)
-    stats = shading.statistics(expected, actual, facts.diff)
+    differing = np.flatnonzero(facts.diff > 0)
+    # with alpha compared, a pixel differs in the difference exactly where its RGBA8 values differ
+    stats = shading.statistics(expected, actual, facts.diff, differing if facts.alpha_compared else None)
     stats["subpixel_bits"] = float(subpixel_bits)
     stats["reference_bits"] = float(reference_bits)
     diff2d = facts.diff.reshape(H, W).astype(np.uint8)
-    if not facts.differs.any():
+    if not len(differing):
         _identical_flip(stats, flip)
         return Comparison(Verdict(PASS, "pass: identical", {}, None, tolerance, [], stats),
                           cats.reshape(H, W), diff2d)
@@ -215,7 +218,7 @@ def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: T
         findings.append(Finding("coverage", "empty", f"the actual image holds only the clear colour; the expected "
                                                      f"image covers {n} px"))
         counts = {"coverage": n}
-        worst = _worst(facts, cats, ["coverage"])
+        worst = _worst(facts, cats, ["coverage"], differing)
         message = f"fail: empty image (only the clear colour) where {n} px are expected; " + \
             _message(FAIL, counts, [], worst, tolerance, [], stats).split(": ", 1)[1]
         return Comparison(Verdict(FAIL, message, counts, worst, tolerance, findings, stats),
@@ -324,7 +327,7 @@ def compare(scene: Scene, expected: np.ndarray, actual: np.ndarray, tolerance: T
     else:
         verdict = PASS
     _flip_stat(stats, flip, verdict, expected, actual, diff2d)
-    worst = _worst(facts, cats, failing)
+    worst = _worst(facts, cats, failing, differing)
     if worst is not None and worst.category == "shading":
         bound = shading.bound_at(limits, facts.actual, worst.y * W + worst.x, W)
     message = _message(verdict, counts, sorted(rules), worst, tolerance, notes, stats, bound)

@@ -106,10 +106,12 @@ def bound_text(bound: dict | None, tolerance: Tolerance) -> str:
     return text
 
 
-def statistics(expected: np.ndarray, actual: np.ndarray, diff: np.ndarray) -> dict[str, float]:
+def statistics(expected: np.ndarray, actual: np.ndarray, diff: np.ndarray,
+               differing: np.ndarray | None = None) -> dict[str, float]:
     """All four channels of both images; diff: the (N,) compared difference (differing_pixels). The sums run over
-    the pixels whose values differ at all (the others add 0)."""
-    at = np.flatnonzero(packed_rgba8(expected) != packed_rgba8(actual))
+    the pixels whose values differ at all (the others add 0): differing, their sorted flat ids, when the caller has
+    them."""
+    at = np.flatnonzero(packed_rgba8(expected) != packed_rgba8(actual)) if differing is None else differing
     e = np.asarray(expected, dtype=np.uint8).reshape(-1, 4)[at]
     a = np.asarray(actual, dtype=np.uint8).reshape(-1, 4)[at]
     err = np.maximum(e, a) - np.minimum(e, a)  # |e - a| without leaving 8 bits
