@@ -11,6 +11,9 @@ import numpy as np
 from .atomic import AtomicBatch, atomic_write_with
 
 
+# A framebuffer's RGBA is what PNG stores (colour not multiplied by alpha). OpenImageIO otherwise takes the pixels it
+# writes as premultiplied, divides them by alpha, and multiplies what it reads: a translucent pixel came back changed
+UNASSOCIATED_ALPHA = "oiio:UnassociatedAlpha"
 FAST_COMPRESSION = 1  # zlib level of the images a run and its report write by the thousand (lossless at any level)
 
 
@@ -38,6 +41,7 @@ def write_image(path: str | Path, image: np.ndarray, metadata: dict[str, str] | 
         image = image[:, :, None]
     h, w, c = image.shape
     spec = oiio.ImageSpec(w, h, c, oiio.UINT8)
+    spec.attribute(UNASSOCIATED_ALPHA, 1)
     for key, value in (metadata or {}).items():
         spec.attribute(key, str(value))
     if compression is not None:
@@ -73,7 +77,9 @@ def read_image(path: str | Path, channels: int | None = 4) -> tuple[np.ndarray, 
     path = Path(path)
     if not path.is_file():
         raise ImageFileError(f"{path}: no such image file")
-    inp = oiio.ImageInput.open(str(path))
+    config = oiio.ImageSpec()
+    config.attribute(UNASSOCIATED_ALPHA, 1)
+    inp = oiio.ImageInput.open(str(path), config)
     if inp is None:
         raise ImageFileError(f"{path}: not a readable image ({oiio.geterror().strip() or 'unknown format'})")
     try:
