@@ -298,6 +298,10 @@ def main() -> int:
     parser.add_argument("--in-process", metavar="BACKEND", help=argparse.SUPPRESS)
     parser.add_argument("--exec-only", action="store_true", help="only the exec backend's table")
     args = parser.parse_args()
+    # the allocator of the processes the product renders in (a run's workers, the GL workers), as bench.py does:
+    # the exec backend's reply buffer is then heap memory, not a fresh mapping faulted in page by page
+    from glconform.backends.worker import keep_heap_memory
+    keep_heap_memory()
     if args.in_process:
         print(json.dumps(side_by_side(args.in_process, QUICK_CASES if args.quick else CASES, args.repeat)))
         return 0
