@@ -12,6 +12,7 @@ Values that come out of sin/cos are quantized to 2^-20 so that every platform bu
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 from ..matrices import frustum, look_at, multiply, rotate, translate
@@ -42,6 +43,18 @@ def surface(name: str = "sphere", normal=None, normal_scale: float = 1.0, color=
             reverse: bool = False) -> list[Draw]:
     """One triangle strip per row of cells, counter-clockwise seen from +z (clockwise with reverse=True).
     normal: a fixed normal for every vertex; color: (u, v) -> RGBA per vertex (u, v in [-1, 1])."""
+    if color is None:  # most scenes draw one of a few uncoloured surfaces: each is built once (Draws are frozen)
+        return list(_uncoloured_surface(name, None if normal is None else tuple(normal), normal_scale, cells,
+                                        reverse))
+    return _surface_draws(name, normal, normal_scale, color, cells, reverse)
+
+
+@functools.lru_cache(maxsize=None)
+def _uncoloured_surface(name: str, normal, normal_scale: float, cells: int, reverse: bool) -> tuple[Draw, ...]:
+    return tuple(_surface_draws(name, normal, normal_scale, None, cells, reverse))
+
+
+def _surface_draws(name: str, normal, normal_scale: float, color, cells: int, reverse: bool) -> list[Draw]:
     point = SURFACES[name]
     draws = []
     for j in range(cells):
