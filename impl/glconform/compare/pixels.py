@@ -164,6 +164,11 @@ def packed_rgba8(values: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(values, dtype=np.uint8).reshape(-1, 4).view(np.uint32).reshape(-1)
 
 
+def _channel_mask(channels: int) -> np.uint32:
+    """The bits of the first `channels` channels of a packed pixel."""
+    return np.array([[255] * channels + [0] * (4 - channels)], np.uint8).view(np.uint32)[0, 0]
+
+
 def footprint(scene: Scene, lines: LineRaster | None, tris: Primitives, raster: TriangleRaster, tie_rule: str,
               where: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(line pixels, triangle pixels): (N,) bool masks of the pixels where the reference has a fragment. With
@@ -183,11 +188,6 @@ def footprint(scene: Scene, lines: LineRaster | None, tris: Primitives, raster: 
         xy = lines.in_view()
         line_mask[xy[:, 1] * W + xy[:, 0]] = True
     return line_mask, raster.footprint(subset, tie_rule)
-
-
-def _channel_bits(channels: int) -> np.uint32:
-    """The bits of the first `channels` channels of a packed pixel."""
-    return np.array([[255] * channels + [0] * (4 - channels)], np.uint8).view(np.uint32)[0, 0]
 
 
 def reference_coverage(scene: Scene, drawn: np.ndarray, lines: LineRaster, tris: Primitives, raster: TriangleRaster,
@@ -212,8 +212,8 @@ def reference_coverage(scene: Scene, drawn: np.ndarray, lines: LineRaster, tris:
 
 
 def pixel_facts(scene: Scene, expected: np.ndarray, actual: np.ndarray, alpha_bits: int = 8) -> PixelFacts:
-    """The facts of two images. covered_e is read from the expected image's values here (a channel other than the
-    clear colour's); compare() replaces it with the reference's fragments (reference_coverage over the pixels that
+    """The facts of two images. covered_e is read from the expected image's values here (any channel off the clear
+    colour); compare() replaces it with the reference's fragments (reference_coverage over the pixels that
     differ). alpha_bits 0: the actual image's alpha is replaced by the expected's, so that nothing downstream
     compares it."""
     from . import kernels  # numba: imported on first use, not with the package
@@ -222,7 +222,7 @@ def pixel_facts(scene: Scene, expected: np.ndarray, actual: np.ndarray, alpha_bi
     e8 = np.ascontiguousarray(expected, dtype=np.uint8).reshape(-1, 4)
     a8 = np.ascontiguousarray(actual, dtype=np.uint8).reshape(-1, 4)
     e16, a16, diff, covered_e, covered_a = kernels.pixel_differences(
-        e8, a8, packed_rgba8(e8), packed_rgba8(a8), packed_rgba8(clear.astype(np.uint8))[0], _channel_bits(channels))
+        e8, a8, packed_rgba8(e8), packed_rgba8(a8), packed_rgba8(clear.astype(np.uint8))[0], _channel_mask(channels))
     return PixelFacts(width=scene.width, height=scene.height, clear=clear, expected=e16, actual=a16, diff=diff,
                       covered_e=covered_e, covered_a=covered_a, additive=scene.blend == "additive",
                       alpha_compared=channels == 4)
