@@ -175,7 +175,7 @@ class Vector(Spec):
             sizes = " or ".join(str(a) for a in self.accept)
             raise SceneError(path, f"expected a list of {sizes} numbers, got {shown(value)}")
         if self.is_normal(value):
-            return value
+            return tuple(value)
         v = [_finite(x, _join(path, i)) for i, x in enumerate(value)]
         v += list(self.pad[len(v) - self.size:]) if len(v) < self.size else []
         return tuple(v)
@@ -183,12 +183,13 @@ class Vector(Spec):
     def all_normal(self, values) -> bool:
         """is_normal for every item of a list, in C-speed passes (a lit sphere has thousands of vertices)."""
         flat = itertools.chain.from_iterable
-        return (set(map(type, values)) <= {tuple} and set(map(len, values)) <= {self.size}
+        return (set(map(type, values)) <= _SEQUENCES and set(map(len, values)) <= {self.size}
                 and set(map(type, flat(values))) <= {float} and math.isfinite(sum(flat(values))))
 
     def is_normal(self, value) -> bool:
-        """Already in the stored form: a full-size tuple of finite floats (the common case, checked fast)."""
-        return (type(value) is tuple and len(value) == self.size
+        """The stored form but for being a list (JSON's): full size, finite floats (the common case, checked
+        fast; a sum past the float range goes the slow way, which names no error for it)."""
+        return (type(value) in _SEQUENCES and len(value) == self.size
                 and all(type(x) is float for x in value) and math.isfinite(sum(value)))
 
     def schema(self):
@@ -196,6 +197,7 @@ class Vector(Spec):
                 "minItems": min(self.accept), "maxItems": max(self.accept)}
 
 
+_SEQUENCES = {tuple, list}  # a vector as Python builds it, or as JSON loads it
 _ROW = Vector(4, (4,))
 
 
@@ -204,8 +206,8 @@ class Matrix(Spec):
     """A 4x4 matrix as four rows (row-major, as written on paper; GL loads it transposed)."""
 
     def parse(self, value, path):
-        if type(value) is tuple and len(value) == 4 and _ROW.all_normal(value):
-            return value  # already four rows of four finite floats
+        if type(value) in _SEQUENCES and len(value) == 4 and _ROW.all_normal(value):
+            return tuple(map(tuple, value))  # four rows of four finite floats
         if not isinstance(value, (list, tuple)) or len(value) != 4:
             raise SceneError(path, f"expected 4 rows of 4 numbers, got {shown(value)}")
         rows = []
@@ -234,7 +236,7 @@ class ListOf(Spec):
         if len(value) < self.min_items:
             raise SceneError(path, f"expected at least {self.min_items} item(s), got {len(value)}")
         if isinstance(self.item, Vector) and self.item.all_normal(value):
-            return tuple(value)  # long vertex lists built in Python: one fast pass, paths only for errors
+            return tuple(map(tuple, value))  # long vertex lists, built or loaded: one fast pass, paths only for errors
         return tuple(self.item.parse(v, _join(path, i)) for i, v in enumerate(value))
 
     def dump(self, value):
