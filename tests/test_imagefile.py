@@ -13,7 +13,7 @@ Image = pytest.importorskip("PIL.Image", reason="Pillow is a test dependency: pi
 
 
 def _every_alpha(seed: int) -> np.ndarray:
-    """(32, 16, 4): every alpha value 0-255 once, under random colours."""
+    """(32, 16, 4): each alpha value 0-255 twice, under random colours."""
     rng = np.random.default_rng(seed)
     image = rng.integers(0, 256, (32, 16, 4), dtype=np.uint8)
     image[:, :, 3] = rng.permutation(256).astype(np.uint8).reshape(16, 16).repeat(2, axis=0)
