@@ -1,6 +1,7 @@
 """Image files (glconform.imagefile) against Pillow, an independent PNG codec: what a run, the golden store and an
 exec backend's PNG hold is the framebuffer's RGBA exactly, translucent pixels included (PNG stores colour not
-multiplied by alpha), with row 0 of an array at the bottom of the picture."""
+multiplied by alpha), with row 0 of an array at the bottom of the picture; a PNG of fewer channels (grey, grey and
+alpha, RGB, a palette) reads as the RGBA a viewer shows."""
 
 from __future__ import annotations
 
@@ -38,3 +39,23 @@ def test_read_pixels_are_the_files_values_translucent_ones_included(tmp_path):
     Image.fromarray(np.ascontiguousarray(image[::-1]), "RGBA").save(tmp_path / "b.png")
     back, _ = read_image(tmp_path / "b.png")
     assert back.dtype == np.uint8 and np.array_equal(back, image)
+
+
+@pytest.mark.parametrize("mode", ["L", "LA", "RGB", "P"])
+def test_files_without_four_channels_read_as_their_rgba(tmp_path, mode):
+    # grey is each of R, G and B; alpha is the file's, else 255 (what an exec program's PNG shows a viewer)
+    rgba = _every_alpha(3)
+    if mode in ("L", "LA"):
+        rgba[:, :, 1] = rgba[:, :, 2] = rgba[:, :, 0]
+    if mode != "LA":
+        rgba[:, :, 3] = 255
+    picture = Image.fromarray(np.ascontiguousarray(rgba[::-1]), "RGBA")
+    picture = picture.convert("P", palette=Image.Palette.ADAPTIVE, colors=256) if mode == "P" else picture.convert(mode)
+    picture.save(tmp_path / "c.png")
+    with Image.open(tmp_path / "c.png") as f:
+        assert f.mode == mode
+        want = np.asarray(f.convert("RGBA"))[::-1]  # Pillow's reading of the same file
+    back, _ = read_image(tmp_path / "c.png")
+    assert np.array_equal(back, want)
+    if mode != "P":
+        assert np.array_equal(back, rgba)

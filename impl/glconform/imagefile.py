@@ -92,7 +92,18 @@ def read_image(path: str | Path, channels: int | None = 4) -> tuple[np.ndarray, 
         inp.close()
     image = np.asarray(pixels, dtype=np.uint8).reshape(spec.height, spec.width, spec.nchannels)[::-1]
     if channels == 4 and image.shape[2] != 4:
-        rgba = np.full(image.shape[:2] + (4,), 255, np.uint8)
-        rgba[:, :, :min(3, image.shape[2])] = image[:, :, :3] if image.shape[2] >= 3 else image[:, :, :1]
-        image = rgba
+        image = _as_rgba(image)
     return np.ascontiguousarray(image), metadata
+
+
+def _as_rgba(image: np.ndarray) -> np.ndarray:
+    """(H, W, 4) of an image of 1 (grey), 2 (grey, alpha), 3 (RGB) or more (RGBA first) channels: grey is each
+    of R, G and B, and alpha is 255 where the file has none."""
+    c = image.shape[2]
+    if c > 4:
+        return image[:, :, :4]
+    rgba = np.full(image.shape[:2] + (4,), 255, np.uint8)
+    rgba[:, :, :3] = image[:, :, :3] if c >= 3 else image[:, :, :1]
+    if c == 2:
+        rgba[:, :, 3] = image[:, :, 1]
+    return rgba
