@@ -128,3 +128,33 @@ def test_interpolation_term_is_gradient_times_position_uncertainty():
     assert pixel_bounds(scene, 8, None).terms_at(20 * size + 40, 0)["interpolation"] == \
         pytest.approx(2 * (1 / 512) / 64 * 255, abs=1e-3)
     assert window_primitives(scene, 8)[1].vertices.shape == (2, 3, 2)
+
+
+def _red_blue(edge_x: float, size: int = 16) -> Scene:
+    """Two flat quads meeting at the vertical edge x = edge_x: red on the left, blue on the right."""
+    def quad(x0, x1, colour):
+        pts = ((x0, 0), (x1, 0), (x1, size), (x0, 0), (x1, size), (x0, size))
+        return Draw(mode="triangles", positions=tuple((float(x), float(y), 0.0, 1.0) for x, y in pts),
+                    colors=(colour,) * 6)
+    return Scene(id="triangles/red-blue", width=size, height=size, projection=pixel_ortho(size, size),
+                 shade_model="flat", draws=(quad(0, edge_x, (1.0, 0.0, 0.0, 1.0)),
+                                            quad(edge_x, size, (0.0, 0.0, 1.0, 1.0))))
+
+
+@pytest.mark.parametrize("backend_bits, edge_x, takes_both", [
+    (8, 8.5, True),     # the centre (8.5, y + 1/2) on the shared edge: GL's tie rule is the implementation's
+    (4, 8.55, True),    # 0.05 px off: a 4-bit grid (up to 1/16 px per axis) may put the edge on either side
+    (8, 8.55, False),   # 0.05 px off: farther than an 8-bit grid moves it (1/256 + 1/512 px per axis)
+])
+def test_a_centre_within_the_position_uncertainty_of_an_edge_may_take_the_colour_across(backend_bits, edge_x,
+                                                                                      takes_both):
+    # 14.6.1: which triangle produces a centre on (or, after snapping, near) an edge is the implementation's; the
+    # bound of pixel (8, 5) holds both colours exactly when its centre is within position_uncertainty * sqrt(2)
+    scene = _red_blue(edge_x)
+    assert (abs(8.5 - edge_x) <= position_uncertainty(backend_bits, 8) * math.sqrt(2)) == takes_both
+    near, far = 5 * 16 + 8, 5 * 16 + 3  # pixel (3, 5): 5 px inside the red quad
+    b = pixel_bounds(scene, 8, backend_bits, ids=np.array([far, near]))
+    red, blue = np.array([255, 0, 0, 255]), np.array([0, 0, 255, 255])
+    assert np.all(b.lo[0] <= red) and np.all(red <= b.hi[0]) and b.hi[0, 2] <= 2  # far: red only
+    holds = [bool(np.all(b.lo[1] <= c) and np.all(c <= b.hi[1])) for c in (red, blue)]
+    assert (holds == [True, True]) if takes_both else (sum(holds) == 1)
