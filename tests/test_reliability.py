@@ -104,6 +104,17 @@ def test_golden_paths_stay_inside_the_references_even_through_a_link(tmp_path):
         golden_path(root, "lines/a", 8)
     with pytest.raises(IdError):
         contained(root, "/abs/path")
+    # a link as the last component, out and in; links inside the root that stay inside; a root that is a link
+    (root / "4bit").mkdir()
+    (root / "4bit" / "out.png").symlink_to(tmp_path / "elsewhere" / "x.png")
+    with pytest.raises(IdError, match="outside"):
+        golden_path(root, "out", 4)
+    (root / "4bit" / "in").symlink_to(root / "8bit")
+    assert golden_path(root, "in/lines", 4) == root / "4bit" / "in" / "lines.png"
+    (tmp_path / "alias").symlink_to(root)
+    assert golden_path(tmp_path / "alias", "a/b", 4) == tmp_path / "alias" / "4bit" / "a" / "b.png"
+    with pytest.raises(IdError, match="outside"):
+        golden_path(tmp_path / "alias", "lines/a", 8)
 
 
 # -------------------------------------------------------------------------------------- 2. atomic writes

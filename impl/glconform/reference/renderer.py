@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..scene import Scene
-from .framebuffer import compose, to_fixed, to_unorm8
+from .framebuffer import cleared_rgba8, compose, to_fixed, to_unorm8
 from .geometry import AttributeLayout, Primitives, window_primitives
 from .lighting import DEFAULT_READING, Reading, shade
 from .lines import line_width_px, segment_fragments
@@ -153,8 +153,7 @@ def _render_compiled(scene: Scene, lines: Primitives, tris: Primitives, subpixel
     """render() by the compiled kernels: the primitives in submission order (lines and triangles in runs of one
     kind; the triangles of one clipped polygon share its order and keep their fan order)."""
     from . import kernels  # imported on first use: importing numba takes ~0.7 s
-    image = np.empty((scene.height, scene.width, 4), np.uint8)
-    image[:] = to_unorm8(np.asarray(scene.clear_color, dtype=np.float64))
+    image = cleared_rgba8(scene.width, scene.height, scene.clear_color)
     zbuf = np.full((scene.height, scene.width) if scene.depth_test else (1, 1),
                    int(to_fixed(np.float64(scene.clear_depth))), np.int64)
     state = (bool(scene.depth_test), kernels.DEPTH_CODES[scene.depth_func], scene.blend == "additive", image, zbuf)

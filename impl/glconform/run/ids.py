@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import re
+import stat
 from pathlib import Path
 
 from ..scene.fields import shown
@@ -46,7 +47,25 @@ def contained(root: str | Path, relative: str | Path) -> Path:
     if relative.is_absolute() or ".." in relative.parts:
         raise IdError(f"{shown(str(relative))}: a path inside {root} may not be absolute or contain '..'")
     path = root / relative
-    base, resolved = os.path.realpath(root), os.path.realpath(path)  # a run checks thousands: strings, not Paths
-    if resolved != base and not resolved.startswith(os.path.join(base, "")):
-        raise IdError(f"{path}: resolves to {resolved}, outside {base}")
+    if _link_below(str(root), relative.parts):  # else it resolves to realpath(root) / relative, inside
+        base, resolved = os.path.realpath(root), os.path.realpath(path)  # a run checks thousands: strings
+        if resolved != base and not resolved.startswith(os.path.join(base, "")):
+            raise IdError(f"{path}: resolves to {resolved}, outside {base}")
     return path
+
+
+def _link_below(root: str, parts: tuple[str, ...]) -> bool:
+    """Whether a component of root/parts below root is a symbolic link (or cannot be looked at): without `..`,
+    only a link can lead a relative path out of its root. One lstat per component, where realpath makes one per
+    component of the whole path, twice."""
+    here = root
+    for part in parts:
+        here = os.path.join(here, part)
+        try:
+            if stat.S_ISLNK(os.lstat(here).st_mode):
+                return True
+        except FileNotFoundError:  # nothing exists below a missing component
+            return False
+        except OSError:
+            return True
+    return False
