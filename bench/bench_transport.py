@@ -237,11 +237,12 @@ def program_alone(program: Path, request: bytes, serve: bool, tmp: Path):
     return lambda: tuple((t - s) / BATCH for t, s in zip(run(many, "--serve"), (start_wall, start_cpu)))
 
 
-def through_glconform(program: Path, scene, serve: bool):
+def through_glconform(program: Path, scene, serve: bool, shared_memory: bool = True):
     """The exec backend and a function timing BATCH renders of the scene with it (one server, or a process each),
-    returning (wall, CPU of this process and the server) seconds per scene."""
+    returning (wall, CPU of this process and the server) seconds per scene. shared_memory: False keeps the
+    server's requests and images in the pipes (protocol 3's way)."""
     from glconform.backends.external import ExecBackend
-    backend = ExecBackend([str(program)], serve=serve)
+    backend = ExecBackend([str(program)], serve=serve, shared_memory=shared_memory)
     backend.render(scene)  # a server starts once per run: not counted, as it is not counted alone
 
     def run():
@@ -259,7 +260,7 @@ def report_exec(repeat: int = 3, quick: bool = False) -> None:
     the same request bytes (its own reading, rendering and writing, outside glconform), alternating."""
     from glconform.backends.external import binary_request, scene_request
     rounds = max(repeat, 3)
-    print(f"\n== transport: exec backend, examples/c-rasterizer softrast, protocol 3 (serve: mean of {BATCH} scenes;"
+    print(f"\n== transport: exec backend, examples/c-rasterizer softrast, protocol 4 (serve: mean of {BATCH} scenes;"
           f" best of {rounds} alternating runs; target overhead <= {TARGET:.0%} at 1024^2 x 10k; {load()}) ==",
           flush=True)
     with tempfile.TemporaryDirectory() as tmp:
@@ -274,21 +275,24 @@ def report_exec(repeat: int = 3, quick: bool = False) -> None:
             request = binary_request(scene)
             t_request = timed(lambda: binary_request(scene), BATCH)[0]
             t_json = timed(lambda: scene_request(scene), 2)[0]
-            for serve in (True, False):
+            for mode, serve, shared in (("serve", True, True), ("serve, pipes", True, False),
+                                        ("one-shot", False, False)):
                 alone = program_alone(program, request, serve, Path(tmp))
-                backend, through = through_glconform(program, scene, serve)
+                backend, through = through_glconform(program, scene, serve, shared)
                 with backend:
                     (w_alone, c_alone), (w_through, c_through) = map(best, alternate(alone, through, rounds, rounds))
-                row(f"softrast {kind}/{size}/{count} {'serve' if serve else 'one-shot'}", f"{w_through * 1e3:.1f}",
+                target = f"<= {TARGET:.0%}" if mode == "serve" else "(start-up)" if not serve else ""
+                row(f"softrast {kind}/{size}/{count} {mode}", f"{w_through * 1e3:.1f}",
                     f"{w_alone * 1e3:.1f}", overhead(w_through, w_alone), f"{c_through * 1e3:.1f}",
-                    f"{c_alone * 1e3:.1f}", overhead(c_through, c_alone),
-                    f"<= {TARGET:.0%}" if serve else "(start-up)", f"{t_request * 1e3:.2f}", f"{t_json * 1e3:.1f}")
+                    f"{c_alone * 1e3:.1f}", overhead(c_through, c_alone), target, f"{t_request * 1e3:.2f}",
+                    f"{t_json * 1e3:.1f}")
         print(f"  ({load()})")
     print("(alone: softrast reading the same protocol-3 request bytes from a file and writing to /dev/null; serve:\n"
-          " per request through one server, its start-up subtracted on both sides; one-shot: a process per scene,\n"
-          " start-up included on both sides, which the target does not cover. CPU: glconform's process and the\n"
-          " program. request: building the protocol-3 request (included in glconform ms); v2 JSON: the version-2\n"
-          " JSON request of the same scene, for comparison)")
+          " per request through one server, its start-up subtracted on both sides, the arrays and the image in the\n"
+          " shared memory (protocol 4); serve, pipes: the same server with both in its pipes (protocol 3's way);\n"
+          " one-shot: a process per scene, start-up included on both sides, which the target does not cover. CPU:\n"
+          " glconform's process and the program. request: building the protocol-3 request (included in glconform\n"
+          " ms); v2 JSON: the version-2 JSON request of the same scene, for comparison)")
 
 
 def main() -> int:

@@ -1,10 +1,12 @@
-"""The exec adapter (process protocols 1 to 3): the C example rasterizer against hand-computed images, and programs that
+"""The exec adapter (process protocols 1 to 4): the C example rasterizer against hand-computed images, and programs that
 misbehave in every way the protocol names, each of which must become a BackendError quoting its stderr while the
 next scene still renders."""
 
 from __future__ import annotations
 
 import json
+import mmap
+import os
 import shlex
 import shutil
 import struct
@@ -17,7 +19,8 @@ import numpy as np
 import pytest
 
 from glconform.backends.base import BackendError, BackendInfo, BackendUnavailable, Unsupported
-from glconform.backends.external import ExecBackend, binary_request, decode_image, scene_request
+from glconform.backends.external import (SHARED_MEMORY_FD, ExecBackend, binary_request, decode_image,
+                                         scene_request)
 from glconform.backends.plugins import load_backend
 from glconform.compare.verdict import ERROR, FAIL, PASS, PASS_ALLOWED, SKIP
 from glconform.run import run_suite
@@ -55,11 +58,15 @@ def test_makefile_builds_the_example(tmp_path):
     assert '"name": "softrast"' in describe.stdout
 
 
-@pytest.fixture(params=["serve", "one-shot"])
+@pytest.fixture(params=["serve", "serve-pipes", "one-shot"])
 def c_backend(request, softrast):
-    args = "" if request.param == "serve" else " --no-serve"
-    backend = load_backend(f"exec:{shlex.quote(str(softrast))}{args}")
-    assert backend.serve == (request.param == "serve")
+    """The C example as a server with shared memory (protocol 4), a server with pipes alone, one process a scene."""
+    if request.param == "serve-pipes":
+        backend = ExecBackend([str(softrast)], shared_memory=False)
+    else:
+        backend = load_backend(f"exec:{shlex.quote(str(softrast))}{'' if request.param == 'serve' else ' --no-serve'}")
+    assert backend.serve == request.param.startswith("serve")
+    assert backend.shared_memory == (request.param == "serve") == ("shared memory" in backend.describe().notes)
     yield backend
     backend.close()
 
@@ -319,7 +326,9 @@ def describe_program(tmp_path: Path, body: str) -> list[str]:
 
 @pytest.mark.parametrize("output, reason", [
     ('print("hello")', "printed no JSON object"),
-    ('print(\'{"protocol": 4}\')', "protocol 4; this glconform speaks protocol 1, 2 or 3"),
+    ('print(\'{"protocol": 5}\')', "protocol 5; this glconform speaks protocol 1, 2, 3 or 4"),
+    ('print(\'{"protocol": 3, "shared_memory": true}\')', "unknown field.s. shared_memory for protocol 3"),
+    ('print(\'{"protocol": 4, "shared_memory": 1}\')', "field shared_memory must be true or false, got 1"),
     ('print(\'{"protocol": 1, "alpha_bits": 8}\')', "unknown field.s. alpha_bits for protocol 1"),
     ('print(\'{"protocol": 2, "subpixel_bits": 17}\')', 'subpixel_bits must be an integer 0 to 16 or "float"'),
     ('print(\'{"protocol": 1, "subpixel_bits": "float"}\')', "subpixel_bits must be an integer 0 to 24"),
@@ -565,8 +574,8 @@ def test_protocol_3_request_is_a_json_header_then_the_arrays_as_little_endian_do
                        + doubles(((0.5, 0.5, 0.0, 1.0), (6.25, 4.75, 0.0, 1.0))))  # -0.0, 1e-300 bit for bit
 
 
-def test_describe_says_protocol_3_and_requests_follow_it(c_backend):
-    assert c_backend.protocol == 3 and "protocol 3" in c_backend.describe().notes
+def test_describe_says_protocol_4_and_requests_follow_it(c_backend):
+    assert c_backend.protocol == 4 and "protocol 4" in c_backend.describe().notes
 
 
 def test_c_program_draws_the_same_from_protocol_3_and_json(softrast):
@@ -677,3 +686,144 @@ def test_a_bad_reply_to_a_binary_request_is_one_line_naming_the_field(tmp_path):
         assert first == "v3: image of 3x3; the scene is 3x2 (scene bad/case); stderr (last lines):"
         assert "v3: 64 payload bytes" in "\n".join(rest) and "Traceback" not in str(caught.value)
         assert backend.render(tiny("ok")).shape == (2, 3, 4)
+
+
+# ------------------------------------------------------------------------------------------------ shared memory
+
+SHARED_SERVER = r'''
+import json, mmap, os, struct, sys
+PROTOCOL = int(sys.argv[1])
+if "--describe" in sys.argv:
+    print(json.dumps({"protocol": PROTOCOL, "name": "shm", "serve": True,
+                      **({"shared_memory": True} if PROTOCOL == 4 else {})}))
+    sys.exit()
+fd = int(os.environ.get("GLCONFORM_SHARED_MEMORY_FD", "-1"))
+sys.stderr.write(f"shm: descriptor {fd}\n")
+for line in sys.stdin.buffer:
+    header = json.loads(line)
+    place = header.get("shared_memory")
+    if place is None:  # the payload follows on stdin
+        payload = sys.stdin.buffer.read(header["payload_bytes"])
+    else:
+        memory = mmap.mmap(fd, place["bytes"])
+        payload = memory[:header["payload_bytes"]]
+    w, h, case = header["width"], header["height"], header["id"].split("/")[0]
+    x0, y0 = struct.unpack_from("<2d", payload, header["draws"][0]["positions"]["offset"])
+    pixel = bytes([int(x0 * 10), int(y0 * 10), place["image_offset"] % 251 if place else 0, 255])
+    if case == "pipe":
+        data = struct.pack("<4sIII", b"GLCR", 1, w, h) + pixel * (w * h)
+    else:  # GLCS, also where no memory was offered (protocol 3): wrong
+        if place is not None:
+            memory[place["image_offset"]:place["image_offset"] + 4 * w * h] = pixel * (w * h)
+        data = struct.pack("<4sIII", b"GLCS", 1, w, h + (case == "tall")) + b"x" * (case == "long")
+    sys.stdout.buffer.write(struct.pack("<Q", len(data)) + data)
+    sys.stdout.buffer.flush()
+'''
+
+
+def shared_scene(case: str, size=(3, 2), vertices=2) -> Scene:
+    positions = tuple((0.5 + k % 7, 1.25 + (k % 5) / 4) for k in range(vertices))
+    return scene_of(Draw("lines", positions), size=size, id=f"{case}/shared")
+
+
+def test_a_protocol_4_server_takes_the_arrays_from_and_leaves_the_image_in_shared_memory(tmp_path):
+    """The request's payload is in the memory (the server reads its first vertex there), the image is read from
+    the offset the request gave, the memory grows for a larger scene, and a GLCS reply of the wrong size or with
+    bytes after its header is one line naming what is wrong, after which the next scene renders."""
+    script = tmp_path / "shm.py"
+    script.write_text(SHARED_SERVER)
+    with ExecBackend([sys.executable, str(script), "4"], timeout=10) as backend:
+        assert backend.shared_memory and "serve, protocol 4, shared memory" in backend.describe().notes
+        small = backend.render(shared_scene("ok"))
+        # payload bytes: 2 positions x 4 doubles = 64, so the image is at byte 64 (64 % 251 = 64)
+        assert small.shape == (2, 3, 4) and (small == (5, 12, 64, 255)).all()
+        big = backend.render(shared_scene("ok", size=(40, 30), vertices=1000))  # 32000 bytes: 32000 % 251 = 123
+        assert big.shape == (30, 40, 4) and (big == (5, 12, 123, 255)).all()
+        assert (backend.render(shared_scene("pipe")) == (5, 12, 64, 255)).all()  # GLCR through the pipe still
+        for case, reason in (("tall", "image of 3x3; the scene is 3x2"),
+                             ("long", "GLCS reply of 17 bytes; expected its 16-byte header alone")):
+            with pytest.raises(BackendError) as caught:
+                backend.render(shared_scene(case))
+            assert str(caught.value).splitlines()[0].startswith(f"shm: {reason} (scene {case}/shared); stderr")
+        assert (backend.render(shared_scene("ok")) == (5, 12, 64, 255)).all()
+        assert backend._server.exchanges == 6  # one server all along
+    with ExecBackend([sys.executable, str(script), "4"], timeout=10, shared_memory=False) as backend:
+        assert not backend.shared_memory and "shared memory" not in backend.describe().notes
+        assert (backend.render(shared_scene("pipe")) == (5, 12, 0, 255)).all()  # the payload came on stdin
+
+
+def test_a_glcs_reply_to_a_request_without_shared_memory_is_an_error(tmp_path):
+    script = tmp_path / "shm.py"
+    script.write_text(SHARED_SERVER)
+    with ExecBackend([sys.executable, str(script), "3"], timeout=10) as backend:
+        assert backend.protocol == 3 and not backend.shared_memory
+        assert (backend.render(shared_scene("pipe")) == (5, 12, 0, 255)).all()
+        with pytest.raises(BackendError, match="a GLCS reply .image in shared memory., but this request offered "
+                                               "no shared memory"):
+            backend.render(shared_scene("ok"))
+
+
+def serve_with_memory(softrast: Path, memory_bytes: int | None, requests: bytes,
+                      payload: bytes = b"") -> tuple[list[bytes], subprocess.CompletedProcess]:
+    """softrast --serve given a fresh shared memory of memory_bytes (None: none) holding `payload` at byte 0; its
+    replies, split by their length prefixes."""
+    fd = os.memfd_create("test")
+    try:
+        os.ftruncate(fd, memory_bytes or 0)
+        os.pwrite(fd, payload, 0)
+        env = {**os.environ, SHARED_MEMORY_FD: str(fd)} if memory_bytes is not None else dict(os.environ)
+        env.pop(SHARED_MEMORY_FD, None) if memory_bytes is None else None
+        done = subprocess.run([str(softrast), "--serve"], input=requests, capture_output=True, env=env,
+                              pass_fds=(fd,), timeout=30)
+        replies, out = [], done.stdout
+        while out:
+            length = int.from_bytes(out[:8], "little")
+            replies.append(out[8:8 + length])
+            out = out[8 + length:]
+        memory = os.pread(fd, memory_bytes or 0, 0)
+    finally:
+        os.close(fd)
+    return replies, done, memory
+
+
+LINE_PAYLOAD = struct.pack("<8d", 1.5, 1.5, 0, 1, 3.5, 1.5, 0, 1)  # hand_built's line: pixels (1, 1) to (3, 1)
+
+
+def shared_header(**place) -> bytes:
+    return hand_built(header_changes={"shared_memory": place}, payload=b"")
+
+
+BAD_SHARED = {
+    "no memory": (None, {"bytes": 96, "image_offset": 64},
+                  "scene field shared_memory: this server was given no shared memory (GLCONFORM_SHARED_MEMORY_FD is "
+                  "not set)"),
+    "larger than the memory": (96, {"bytes": 128, "image_offset": 64},
+                               "scene field shared_memory.bytes: expected an integer 1 to the shared memory's 96 "
+                               "bytes"),
+    "over the payload": (96, {"bytes": 96, "image_offset": 56},
+                         "scene field shared_memory.image_offset: expected a multiple of 8 from the payload's end "
+                         "(byte 64) with the 4x2 image's 32 bytes within the 96 bytes"),
+    "past the end": (96, {"bytes": 96, "image_offset": 72},
+                     "scene field shared_memory.image_offset: expected a multiple of 8 from the payload's end "
+                     "(byte 64) with the 4x2 image's 32 bytes within the 96 bytes"),
+}
+
+
+def test_c_program_draws_into_the_shared_memory(softrast):
+    """Version 4 on the program side: the payload read from the memory, the image written at image_offset, a GLCS
+    reply; the same pixels as the GLCR reply to the same request through the pipe."""
+    replies, done, memory = serve_with_memory(softrast, 96, shared_header(bytes=96, image_offset=64) + hand_built(),
+                                              LINE_PAYLOAD)
+    assert done.returncode == 0, done.stderr
+    shared, piped = replies
+    assert shared == b"GLCS" + struct.pack("<III", 1, 4, 2) and piped[:16] == b"GLCR" + struct.pack("<III", 1, 4, 2)
+    assert memory[64:] == piped[16:] and memory[:64] == LINE_PAYLOAD
+    assert covered(np.frombuffer(memory[64:], np.uint8).reshape(2, 4, 4)) == {(1, 1), (2, 1), (3, 1)}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_SHARED))
+def test_c_program_names_the_field_of_a_bad_shared_memory_request(softrast, case):
+    memory_bytes, place, message = BAD_SHARED[case]
+    replies, done, _ = serve_with_memory(softrast, memory_bytes, shared_header(**place) + hand_built(), LINE_PAYLOAD)
+    assert replies[0] == b"GLCE" + message.encode()
+    assert replies[1][:4] == b"GLCR" and done.returncode == 0  # nothing of it was on stdin: the server goes on

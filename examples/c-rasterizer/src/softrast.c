@@ -1,13 +1,15 @@
 /*
- * softrast: a small software rasterizer that speaks the glconform adapter protocol, version 3.
+ * softrast: a small software rasterizer that speaks the glconform adapter protocol, version 4.
  *
  *   softrast [--no-serve] --describe   print what it is (JSON)
  *   softrast < request > image         render one scene; the image is raw RGBA8 with a GLCR header
  *   softrast --serve                   one request after another in, one length-prefixed image per request out
  *
- * A request is a version-3 request (a one-line JSON header naming where each vertex array lies in the binary
- * payload that follows it: docs/adapter-protocol.md section 3) or, as in versions 1 and 2, a scene's JSON with its
- * vertex arrays inline (so `softrast < scene.json` works on glconform's scene files).
+ * A request is a binary request (a one-line JSON header naming where each vertex array lies in the binary
+ * payload that follows it: docs/adapter-protocol.md section 2.1) or, as in versions 1 and 2, a scene's JSON with its
+ * vertex arrays inline (so `softrast < scene.json` works on glconform's scene files). In serve mode a request with
+ * a shared_memory field (version 4, section 3.1) has its payload in the shared memory glconform passed down
+ * (GLCONFORM_SHARED_MEMORY_FD), and softrast draws the image straight into that memory.
  *
  * It makes the choices small rasterizers commonly make, not the ones GL's rules require:
  *   - vertices are snapped to 1/16 pixel (round to nearest), then
@@ -18,11 +20,15 @@
  *   - no clipping: a primitive with a vertex at w <= 0 or more than 2^20 pixels away is dropped;
  *     no depth test, no lighting, no wide lines.
  */
+#define _POSIX_C_SOURCE 200809L /* mmap, fstat: version 4's shared memory */
+#include <errno.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
 
 #include "json.h"
 
@@ -42,6 +48,10 @@ typedef struct {
 /* The binary payload of a version-3 request (size 0 for a JSON-only request). */
 typedef struct { const uint8_t *data; size_t size; } Payload;
 
+/* Version 4: the shared memory glconform gives a server (fd -1: none), mapped at the size its last request
+ * announced. */
+typedef struct { int fd; uint8_t *map; size_t size; } Shared;
+
 static char error[512];
 
 static int bad(const char *field, const char *expected) {
@@ -50,11 +60,11 @@ static int bad(const char *field, const char *expected) {
 }
 
 static const char *DESCRIBE =
-    "{\"protocol\": 3, \"name\": \"softrast\", \"vendor\": \"glconform examples\","
-    " \"renderer\": \"softrast (C; Bresenham lines, inclusive float edge functions)\", \"version\": \"1.1\","
+    "{\"protocol\": 4, \"name\": \"softrast\", \"vendor\": \"glconform examples\","
+    " \"renderer\": \"softrast (C; Bresenham lines, inclusive float edge functions)\", \"version\": \"1.2\","
     " \"subpixel_bits\": 4, \"alpha_bits\": 8,"
     " \"features\": [\"lines\", \"line_loops\", \"triangles\", \"flat_shading\", \"additive_blend\"],"
-    " \"serve\": %s}\n";
+    " \"serve\": %s, \"shared_memory\": %s}\n";
 
 /* ------------------------------------------------------------------------------------------------ scene reading */
 
@@ -301,9 +311,9 @@ static int draw_call(Target *t, const JsonValue *draw, const Mat4 *mvp, size_t i
     return 0;
 }
 
-/* Render one parsed scene (header), its vertex arrays inline or in the payload; on success the caller owns
- * t->pixels. */
-static int render(const JsonValue *scene_value, const Payload *payload, Target *t) {
+/* Render one parsed scene (header), its vertex arrays inline or in the payload, into `into` (width x height x 4
+ * bytes) or, for NULL, into pixels of its own that on success the caller owns (t->pixels). */
+static int render(const JsonValue *scene_value, const Payload *payload, uint8_t *into, Target *t) {
     const JsonValue scene = *scene_value;
     memset(t, 0, sizeof *t);
     int rc = -1;
@@ -326,7 +336,7 @@ static int render(const JsonValue *scene_value, const Payload *payload, Target *
     t->height = (int)h;
     t->flat = shade && shade->type == JSON_STRING && strcmp(shade->string, "flat") == 0;
     t->additive = blend && blend->type == JSON_STRING && strcmp(blend->string, "additive") == 0;
-    t->pixels = malloc((size_t)t->width * t->height * 4);
+    t->pixels = into ? into : malloc((size_t)t->width * t->height * 4);
     if (!t->pixels) { snprintf(error, sizeof error, "out of memory"); goto done; }
     t->additive = 0;
     for (size_t i = 0; i < (size_t)t->width * t->height; i++) plot(t, (int)(i % t->width), (int)(i / t->width), clear);
@@ -335,7 +345,8 @@ static int render(const JsonValue *scene_value, const Payload *payload, Target *
         if (draw_call(t, &draws->items[i], &mvp, i, payload)) goto done;
     rc = 0;
 done:
-    if (rc) { free(t->pixels); t->pixels = NULL; }
+    if (rc && !into) free(t->pixels);
+    if (rc) t->pixels = NULL;
     return rc;
 }
 
@@ -361,19 +372,21 @@ static void put_u32(uint8_t *out, uint32_t v) {
     for (int i = 0; i < 4; i++) out[i] = (uint8_t)(v >> (8 * i));
 }
 
-static int write_image(const Target *t, int with_length) {
+/* The image as GLCR (its header, then the pixels), or, with shared, as GLCS: the header alone, the pixels being in
+ * the shared memory already (version 4). */
+static int write_image(const Target *t, int with_length, int shared) {
     uint8_t head[16 + 8];
-    size_t body = (size_t)t->width * t->height * 4, n = 0;
+    size_t body = shared ? 0 : (size_t)t->width * t->height * 4, n = 0;
     if (with_length) {
         uint64_t len = 16 + body;
         for (int i = 0; i < 8; i++) head[n++] = (uint8_t)(len >> (8 * i));
     }
-    memcpy(head + n, "GLCR", 4);
+    memcpy(head + n, shared ? "GLCS" : "GLCR", 4);
     put_u32(head + n + 4, 1);
     put_u32(head + n + 8, (uint32_t)t->width);
     put_u32(head + n + 12, (uint32_t)t->height);
     n += 16;
-    if (fwrite(head, 1, n, stdout) != n || fwrite(t->pixels, 1, body, stdout) != body) return -1;
+    if (fwrite(head, 1, n, stdout) != n || (body && fwrite(t->pixels, 1, body, stdout) != body)) return -1;
     return fflush(stdout);
 }
 
@@ -401,11 +414,73 @@ static char *read_all(FILE *f, size_t *len) {
     return buf;
 }
 
-/* Serve mode: each request is a header line, then payload_bytes bytes of payload (none for a JSON-only request).
- * A bad request gets an error reply; a payload cut short by the end of input gets one too, and ends the server. */
+/* A version-4 request's shared_memory field {"bytes": S, "image_offset": P}: the memory is mapped at S bytes (again
+ * where S changed), the payload is its first payload_bytes bytes and the image goes at byte P. Each problem names
+ * its field. A width or height render() refuses leaves *image NULL, for render() to name. */
+static int shared_place(const JsonValue *scene, Shared *shm, size_t payload_bytes, Payload *payload,
+                        uint8_t **image) {
+    const JsonValue *field = json_get(scene, "shared_memory");
+    double size, offset, w, h;
+    char expected[200];
+    struct stat st;
+    *image = NULL;
+    if (shm->fd < 0) {
+        snprintf(error, sizeof error, "scene field shared_memory: this server was given no shared memory "
+                 "(GLCONFORM_SHARED_MEMORY_FD is not set)");
+        return -1;
+    }
+    if (field->type != JSON_OBJECT) return bad("shared_memory", "an object {\"bytes\": S, \"image_offset\": P}");
+    if (fstat(shm->fd, &st) != 0) {
+        snprintf(error, sizeof error, "shared memory (descriptor %d): %s", shm->fd, strerror(errno));
+        return -1;
+    }
+    snprintf(expected, sizeof expected, "an integer 1 to the shared memory's %lld bytes", (long long)st.st_size);
+    if (get_integer(json_get(field, "bytes"), 1, (double)st.st_size, &size) || size < (double)payload_bytes)
+        return bad("shared_memory.bytes", expected);
+    if (get_integer(json_get(scene, "width"), 1, MAX_SIZE, &w) ||
+            get_integer(json_get(scene, "height"), 1, MAX_SIZE, &h))
+        return 0;
+    if (get_integer(json_get(field, "image_offset"), (double)payload_bytes, size, &offset) || fmod(offset, 8) != 0
+            || offset + w * h * 4 > size) {
+        snprintf(expected, sizeof expected, "a multiple of 8 from the payload's end (byte %zu) with the %.0fx%.0f "
+                 "image's %.0f bytes within the %.0f bytes", payload_bytes, w, h, w * h * 4, size);
+        return bad("shared_memory.image_offset", expected);
+    }
+    if (shm->map && shm->size != (size_t)size) {
+        munmap(shm->map, shm->size);
+        shm->map = NULL;
+    }
+    if (!shm->map) {
+        void *map = mmap(NULL, (size_t)size, PROT_READ | PROT_WRITE, MAP_SHARED, shm->fd, 0);
+        if (map == MAP_FAILED) {
+            snprintf(error, sizeof error, "scene field shared_memory.bytes: cannot map %.0f bytes: %s", size,
+                     strerror(errno));
+            return -1;
+        }
+        shm->map = map;
+        shm->size = (size_t)size;
+    }
+    payload->data = shm->map;
+    payload->size = payload_bytes;
+    *image = shm->map + (size_t)offset;
+    return 0;
+}
+
+/* The descriptor of the shared memory glconform passed down (version 4), -1 for none. */
+static int shared_fd(void) {
+    const char *text = getenv("GLCONFORM_SHARED_MEMORY_FD");
+    char *end;
+    long fd = text ? strtol(text, &end, 10) : -1;
+    return text && *text && !*end && fd >= 0 && fd < 1 << 30 ? (int)fd : -1;
+}
+
+/* Serve mode: each request is a header line, then payload_bytes bytes of payload (none for a JSON-only request,
+ * none on stdin for one whose payload is in the shared memory). A bad request gets an error reply; a payload cut
+ * short by the end of input gets one too, and ends the server. */
 static int serve(void) {
     char *line = NULL;
     size_t cap = 0;
+    Shared shm = {shared_fd(), NULL, 0};
     for (;;) {
         size_t len = 0, size = 0;
         int c;
@@ -420,26 +495,31 @@ static int serve(void) {
         }
         if (c == EOF && len == 0) break;
         JsonValue scene;
-        uint8_t *data = NULL;
+        uint8_t *data = NULL, *image = NULL;
         Target t = {0};
         int failed = parse(line ? line : "", len, &scene), lost = 0;
         if (!failed) {
             /* Without a valid size the next request's start is unknown: reply, then stop serving. */
             lost = failed = payload_size(&scene, &size);
-            if (!failed && size && !(data = malloc(size)))
-                lost = failed = bad("payload_bytes", "a payload that fits in memory");
-            size_t got = failed || !size ? 0 : fread(data, 1, size, stdin);
-            if (!failed && got < size) {
-                snprintf(error, sizeof error, "scene field payload_bytes: %zu announced, the input ended after %zu",
-                         size, got);
-                lost = failed = -1;
+            Payload payload = {NULL, size};
+            if (!failed && json_get(&scene, "shared_memory")) {
+                failed = shared_place(&scene, &shm, size, &payload, &image);  /* stdin holds no payload */
+            } else {
+                if (!failed && size && !(data = malloc(size)))
+                    lost = failed = bad("payload_bytes", "a payload that fits in memory");
+                size_t got = failed || !size ? 0 : fread(data, 1, size, stdin);
+                if (!failed && got < size) {
+                    snprintf(error, sizeof error, "scene field payload_bytes: %zu announced, the input ended "
+                             "after %zu", size, got);
+                    lost = failed = -1;
+                }
+                payload.data = data;
             }
-            Payload payload = {data, size};
-            if (!failed) failed = render(&scene, &payload, &t);
+            if (!failed) failed = render(&scene, &payload, image, &t);
             json_free(&scene);
         }
-        failed = failed ? write_error(error) : write_image(&t, 1);
-        free(t.pixels);
+        failed = failed ? write_error(error) : write_image(&t, 1, image != NULL);
+        if (!image) free(t.pixels);
         free(data);
         if (failed) { fprintf(stderr, "softrast: cannot write the reply\n"); free(line); return 1; }
         if (lost) { fprintf(stderr, "softrast: %s; stopping\n", error); free(line); return 1; }
@@ -466,7 +546,7 @@ static int render_input(const char *text, size_t len, Target *t) {
             }
             if (rc == 0) {
                 Payload payload = {(const uint8_t *)newline + 1, size};
-                rc = render(&scene, &payload, t);
+                rc = render(&scene, &payload, NULL, t);
             }
             json_free(&scene);
             return rc;
@@ -475,7 +555,7 @@ static int render_input(const char *text, size_t len, Target *t) {
     }
     if (parse(text, len, &scene)) return -1;
     Payload none = {NULL, 0};
-    int rc = render(&scene, &none, t);
+    int rc = render(&scene, &none, NULL, t);
     json_free(&scene);
     return rc;
 }
@@ -492,14 +572,14 @@ int main(int argc, char **argv) {
             return 2;
         }
     }
-    if (describe) { printf(DESCRIBE, no_serve ? "false" : "true"); return 0; }
+    if (describe) { printf(DESCRIBE, no_serve ? "false" : "true", no_serve ? "false" : "true"); return 0; }
     if (serve_mode) return serve();
     size_t len;
     char *text = read_all(stdin, &len);
     if (!text) { fprintf(stderr, "softrast: out of memory\n"); return 1; }
     Target t;
     if (render_input(text, len, &t)) { fprintf(stderr, "softrast: %s\n", error); free(text); return 1; }
-    int rc = write_image(&t, 0) ? 1 : 0;
+    int rc = write_image(&t, 0, 0) ? 1 : 0;
     if (rc) fprintf(stderr, "softrast: cannot write the image\n");
     free(t.pixels);
     free(text);

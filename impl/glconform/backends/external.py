@@ -1,12 +1,14 @@
-"""The process adapter: any executable that speaks the glconform adapter protocol (version 3; versions 1 and 2 are
+"""The process adapter: any executable that speaks the glconform adapter protocol (version 4; versions 1 to 3 are
 still accepted) is a backend.
 
 The protocol is specified in docs/adapter-protocol.md. In short: the scene goes to the program's stdin as JSON (the
-shipped schema; version 3: a one-line JSON header without the vertex arrays, then the arrays as little-endian float64
-bytes), one image comes back on stdout (PNG, or raw RGBA8 after a 16-byte `GLCR` header, rows bottom-up);
+shipped schema; version 3 on: a one-line JSON header without the vertex arrays, then the arrays as little-endian
+float64 bytes), one image comes back on stdout (PNG, or raw RGBA8 after a 16-byte `GLCR` header, rows bottom-up);
 `PROGRAM --describe` prints what the program is; `PROGRAM --serve` renders many scenes in one process, one request
-in, one length-prefixed reply out. Every way a program can misbehave becomes a BackendError that quotes its stderr.
-Nothing goes through a shell: the command is always an argument list.
+in, one length-prefixed reply out. Version 4 lets a server that asks for it take the arrays from, and leave the image
+in, a shared memory file it inherits (pipes here move a few GB/s, so megabytes of vertices and pixels through them
+cost more than a tenth of the render). Every way a program can misbehave becomes a BackendError that quotes its
+stderr. Nothing goes through a shell: the command is always an argument list.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from __future__ import annotations
 import fcntl
 import json
 import math
+import mmap
 import os
 import select
 import selectors
@@ -34,11 +37,14 @@ from ..scene.features import FEATURES, IMPLIED_BY_V1
 from ..scene.fields import replace_checked_fields
 from ..scene.model import MAX_VIEWPORT
 from .base import BackendError, BackendInfo, BackendUnavailable, Unsupported, check_image
-from .packed import ATTRIBUTES, pack_draws
+from .packed import ATTRIBUTES, pack_draws, write_payload
 
-PROTOCOL_VERSION = 3
-PROTOCOLS = (1, 2, 3)        # the versions this glconform speaks; a describe without "protocol" is version 1
+PROTOCOL_VERSION = 4
+PROTOCOLS = (1, 2, 3, 4)     # the versions this glconform speaks; a describe without "protocol" is version 1
 BINARY_PROTOCOL = 3          # from this version on, requests carry the vertex arrays as binary payload
+SHARED_MEMORY_PROTOCOL = 4   # from this version on, a server may ask for shared memory ("shared_memory": true)
+SHARED_MEMORY_FD = "GLCONFORM_SHARED_MEMORY_FD"  # the environment variable naming the server's descriptor
+SHARED_IMAGE_ALIGN = 64      # the image's offset in the shared memory: the payload's end, rounded up to this
 PAYLOAD_TYPE = "float64"     # protocol 3: IEEE 754 binary64, little-endian (the Scene's numbers exactly)
 SUBPIXEL_FLOAT = "float"     # protocol 2 on: positions are not snapped (BackendInfo.subpixel_bits None)
 
@@ -46,6 +52,7 @@ RAW_MAGIC = b"GLCR"          # raw RGBA8 image: magic, uint32 version, uint32 wi
 RAW_HEADER = struct.Struct("<4sIII")
 RAW_VERSION = 1
 ERROR_MAGIC = b"GLCE"        # serve-mode error reply: magic, then a UTF-8 message
+SHARED_MAGIC = b"GLCS"       # protocol 4 reply "the image is in the shared memory": GLCR's header, no pixels
 UNSUPPORTED_MAGIC = b"GLCU"  # protocol 2 reply "this scene is unsupported": magic, then the UTF-8 reason (a skip)
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 REPLY_LENGTH = struct.Struct("<Q")  # serve-mode reply prefix: payload length, uint64 little-endian
@@ -59,7 +66,9 @@ STDERR_TAIL_CHARS = 2000
 DESCRIBE_FIELDS_V1 = ("protocol", "name", "vendor", "renderer", "version", "subpixel_bits", "features", "serve",
                       "notes")
 DESCRIBE_FIELDS_V2 = DESCRIBE_FIELDS_V1 + ("alpha_bits",)
-DESCRIBE_FIELDS = {1: DESCRIBE_FIELDS_V1, 2: DESCRIBE_FIELDS_V2, 3: DESCRIBE_FIELDS_V2}  # version 3 changed requests
+DESCRIBE_FIELDS_V4 = DESCRIBE_FIELDS_V2 + ("shared_memory",)
+DESCRIBE_FIELDS = {1: DESCRIBE_FIELDS_V1, 2: DESCRIBE_FIELDS_V2, 3: DESCRIBE_FIELDS_V2,  # version 3 changed requests
+                   4: DESCRIBE_FIELDS_V4}
 PIPE_BYTES = 1 << 20         # a server's pipes are enlarged to this (Linux's default limit): fewer wake-ups per image
 
 
@@ -94,13 +103,20 @@ def binary_request(scene: Scene) -> bytes:
     by their places in the payload), then the payload: the arrays as little-endian float64 (backends.packed's
     layout, made once per Draw, so no per-vertex Python here)."""
     layout, arrays, size = pack_draws(scene.draws)
+    return b"".join([_binary_header(scene, layout, size), *(a.astype("<f8", copy=False).data for a in arrays)])
+
+
+def _binary_header(scene: Scene, layout: list, size: int, shared: dict | None = None) -> bytes:
+    """The header line of a binary request (pack_draws' layout and payload size); shared: protocol 4's
+    shared_memory field, when the payload is in the shared memory instead of after the line."""
     header = scene_to_dict(replace_checked_fields(scene, draws=()))
     header["draws"] = [{"mode": mode, "count": count, **{
         name: None if place is None else {"offset": place[0], "type": PAYLOAD_TYPE, "components": place[1]}
         for (name, _), place in zip(ATTRIBUTES, places)}} for mode, count, places in layout]
     header["payload_bytes"] = size
-    line = json.dumps(header, separators=(",", ":"), allow_nan=False).encode("utf-8") + b"\n"
-    return b"".join([line, *(a.astype("<f8", copy=False).data for a in arrays)])
+    if shared is not None:
+        header["shared_memory"] = shared
+    return json.dumps(header, separators=(",", ":"), allow_nan=False).encode("utf-8") + b"\n"
 
 
 # ---------------------------------------------------------------------------------------------------- images
@@ -161,9 +177,26 @@ def _decode_raw(data: bytes, scene: Scene) -> np.ndarray:
     return image if image.flags.writeable else image.copy()
 
 
-def decode_image(data, scene: Scene, who: str) -> np.ndarray:
+def _decode_shared(data, scene: Scene, shared: tuple | None) -> np.ndarray:
+    """A GLCS reply: the image's pixels are in the shared memory (buffer, offset) the request offered."""
+    if shared is None:
+        raise BackendError("a GLCS reply (image in shared memory), but this request offered no shared memory")
+    if len(data) != RAW_HEADER.size:
+        raise BackendError(f"GLCS reply of {len(data)} bytes; expected its {RAW_HEADER.size}-byte header alone")
+    _, version, width, height = RAW_HEADER.unpack_from(bytes(data))
+    if version != RAW_VERSION:
+        raise BackendError(f"GLCS image version {version}; this glconform reads version {RAW_VERSION}")
+    if (width, height) != (scene.width, scene.height):
+        raise BackendError(f"image of {width}x{height}; the scene is {scene.width}x{scene.height}")
+    buffer, offset = shared
+    # copied out: the next request reuses the memory, and the program could still write to it
+    return np.frombuffer(buffer, np.uint8, width * height * 4, offset).reshape(height, width, 4).copy()
+
+
+def decode_image(data, scene: Scene, who: str, shared: tuple | None = None) -> np.ndarray:
     """Turn a program's output (bytes, or a served reply's uint8 buffer: PNG, GLCR raw image, GLCE error reply or
-    GLCU unsupported reply) into an image of the scene's size; GLCU raises Unsupported (a skip)."""
+    GLCU unsupported reply; GLCS, where shared = (buffer, image offset) is the shared memory the request offered)
+    into an image of the scene's size; GLCU raises Unsupported (a skip)."""
     if not len(data):
         raise BackendError(f"{who} wrote no image (0 bytes)")
     head = bytes(data[:24])
@@ -175,6 +208,8 @@ def decode_image(data, scene: Scene, who: str) -> np.ndarray:
     try:
         if head.startswith(RAW_MAGIC):
             image = _decode_raw(data, scene)
+        elif head.startswith(SHARED_MAGIC):
+            image = _decode_shared(data, scene, shared)
         elif head.startswith(PNG_SIGNATURE):
             image = _decode_png(bytes(data))
         else:
@@ -344,18 +379,53 @@ class ServerDied(Exception):
         self.quit_cleanly = quit_cleanly  # it exited with status 0 before replying at all
 
 
+class SharedMemory:
+    """Protocol 4's shared memory of one exec backend: an anonymous file (memfd) each of its servers inherits, the
+    request's payload at byte 0 and the image after it (at the payload's end rounded up to SHARED_IMAGE_ALIGN). It
+    only grows, between requests; the request's shared_memory field gives its size and the image's offset."""
+
+    def __init__(self):
+        self.fd = os.memfd_create("glconform-exec", os.MFD_CLOEXEC)  # pass_fds opens it to the server alone
+        self.size = 0
+        self.buffer: mmap.mmap | None = None
+
+    @staticmethod
+    def available() -> bool:
+        return hasattr(os, "memfd_create")
+
+    def place(self, payload_bytes: int, image_bytes: int) -> dict:
+        """Make room for a request; returns its shared_memory field ({"bytes", "image_offset"})."""
+        offset = -(-payload_bytes // SHARED_IMAGE_ALIGN) * SHARED_IMAGE_ALIGN
+        if offset + image_bytes > self.size:
+            if self.buffer is not None:
+                self.buffer.close()
+            self.size = offset + image_bytes
+            os.ftruncate(self.fd, self.size)
+            self.buffer = mmap.mmap(self.fd, self.size)
+        return {"bytes": self.size, "image_offset": offset}
+
+    def close(self) -> None:
+        if self.buffer is not None:
+            self.buffer.close()
+        os.close(self.fd)
+
+
 @dataclass
 class _Server:
-    """One `PROGRAM --serve` process and the exchange of one request for one reply."""
+    """One `PROGRAM --serve` process and the exchange of one request for one reply; shared: the shared memory
+    (protocol 4) it inherits, whose descriptor SHARED_MEMORY_FD names in its environment."""
 
     argv: list[str]
+    shared: SharedMemory | None = None
     proc: subprocess.Popen = field(init=False)
     stderr: _StderrCollector = field(init=False)
     exchanges: int = 0  # replies received so far
 
     def __post_init__(self):
+        inherit = {} if self.shared is None else {
+            "pass_fds": (self.shared.fd,), "env": {**os.environ, SHARED_MEMORY_FD: str(self.shared.fd)}}
         self.proc = subprocess.Popen(self.argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                     stderr=subprocess.PIPE, start_new_session=True, bufsize=0)
+                                     stderr=subprocess.PIPE, start_new_session=True, bufsize=0, **inherit)
         self.stderr = _StderrCollector(self.proc.stderr)
         self.stderr.start()
         os.set_blocking(self.proc.stdin.fileno(), False)
@@ -457,9 +527,9 @@ class _Server:
 # ---------------------------------------------------------------------------------------------------- describe
 
 
-def parse_describe(data: dict, who: str) -> tuple[dict, bool, int]:
-    """Validate `--describe` output; returns (BackendInfo fields, serve, protocol). Errors name the field and the
-    allowed values."""
+def parse_describe(data: dict, who: str) -> tuple[dict, bool, int, bool]:
+    """Validate `--describe` output; returns (BackendInfo fields, serve, protocol, shared_memory). Errors name the
+    field and the allowed values."""
     if not isinstance(data, dict):
         raise BackendUnavailable(f"{who} --describe printed {type(data).__name__}; expected a JSON object")
     protocol = data.get("protocol", 1)
@@ -491,10 +561,12 @@ def parse_describe(data: dict, who: str) -> tuple[dict, bool, int]:
         if protocol == 1:  # version 1 had no words for these: what it declared covered them
             features = features + [f for key in features for f in IMPLIED_BY_V1.get(key, ())]
         info["features"] = frozenset(features)
-    serve = data.get("serve", False)
-    if not isinstance(serve, bool):
-        raise BackendUnavailable(f"{who} --describe: field serve must be true or false, got {serve!r}")
-    return info, serve, protocol
+    flags = []
+    for key in ("serve", "shared_memory"):
+        flags.append(data.get(key, False))
+        if not isinstance(flags[-1], bool):
+            raise BackendUnavailable(f"{who} --describe: field {key} must be true or false, got {flags[-1]!r}")
+    return info, flags[0], protocol, flags[1]
 
 
 def _integer(value, name: str, low: int, high: int, who: str, also: str = "") -> int:
@@ -520,8 +592,10 @@ class ExecBackend:
     """A backend that runs an external program per the adapter protocol (one process per scene, or a server)."""
 
     def __init__(self, argv: list[str], *, timeout: float = DEFAULT_TIMEOUT_S,
-                 describe_timeout: float = DESCRIBE_TIMEOUT_S, serve: bool | None = None):
-        """argv: the program and its arguments (no shell). serve: None follows --describe; True/False forces."""
+                 describe_timeout: float = DESCRIBE_TIMEOUT_S, serve: bool | None = None, shared_memory: bool = True):
+        """argv: the program and its arguments (no shell). serve: None follows --describe; True/False forces.
+        shared_memory: give a server that asks for it (protocol 4) its requests and images through shared memory,
+        where this system has memfd_create; False: through its pipes, as version 3 does."""
         if not argv:
             raise BackendUnavailable("exec backend: no program given; expected exec:PATH [ARGS]")
         if not (isinstance(timeout, (int, float)) and math.isfinite(timeout) and timeout > 0):
@@ -529,15 +603,17 @@ class ExecBackend:
         self.argv = list(argv)
         self.timeout = float(timeout)
         self.who = Path(self.argv[0]).name
-        self._info, described_serve, self.protocol = self._describe(describe_timeout)
+        self._info, described_serve, self.protocol, asks_shared = self._describe(describe_timeout)
         self.serve = described_serve if serve is None else serve
+        self.shared_memory = self.serve and asks_shared and shared_memory and SharedMemory.available()
         self.name = self.who = self._info.name
         self._server: _Server | None = None
+        self._shared: SharedMemory | None = None
         self._closed = False
 
     # -- describe
 
-    def _describe(self, timeout: float) -> tuple[BackendInfo, bool, int]:
+    def _describe(self, timeout: float) -> tuple[BackendInfo, bool, int, bool]:
         command = self.argv + ["--describe"]
         try:
             rc, out, err = run_once(command, b"", timeout, DESCRIBE_LIMIT)
@@ -555,7 +631,7 @@ class ExecBackend:
             raise BackendUnavailable(f"{self.who} --describe did not finish within {timeout:g} s; "
                                      f"{stderr_tail(e.args[0] if e.args else b'')}") from None
         fields: dict = {"name": self.who}
-        serve, protocol = False, 1
+        serve, protocol, shared = False, 1, False
         notes = [f"command: {' '.join(self.argv)}"]
         if rc != 0:
             # --describe is optional: without it the program is tried on every feature, one process per scene.
@@ -566,16 +642,18 @@ class ExecBackend:
             except (UnicodeDecodeError, json.JSONDecodeError) as e:
                 raise BackendUnavailable(f"{self.who} --describe printed no JSON object ({e}); output starts "
                                          f"with {out[:40]!r}; {stderr_tail(err)}") from None
-            described, serve, protocol = parse_describe(data, self.who)
+            described, serve, protocol, shared = parse_describe(data, self.who)
             fields.update(described)
         fields.setdefault("features", frozenset(FEATURES))
         if fields.get("notes"):
             notes.insert(0, fields.pop("notes"))
         fields["notes"] = "; ".join(notes)
-        return BackendInfo(kind="exec", **fields), serve, protocol
+        return BackendInfo(kind="exec", **fields), serve, protocol, shared
 
     def describe(self) -> BackendInfo:
         mode = f"{'serve' if self.serve else 'one process per scene'}, protocol {self.protocol}"
+        if self.shared_memory:
+            mode += ", shared memory"
         return BackendInfo.from_dict({**self._info.to_dict(), "notes": f"{self._info.notes}; mode: {mode}"})
 
     # -- render
@@ -585,8 +663,27 @@ class ExecBackend:
             raise BackendError(f"{self.who}: backend is closed")
         if scene.width > MAX_VIEWPORT or scene.height > MAX_VIEWPORT:  # pragma: no cover - the scene model checks
             raise BackendError(f"{self.who}: scene too large")
-        request = binary_request(scene) if self.protocol >= BINARY_PROTOCOL else scene_request(scene)
-        return self._render_served(scene, request) if self.serve else self._render_once(scene, request)
+        if self.serve:
+            return self._render_served(scene)
+        return self._render_once(scene, self._pipe_request(scene))
+
+    def _pipe_request(self, scene: Scene) -> bytes:
+        return binary_request(scene) if self.protocol >= BINARY_PROTOCOL else scene_request(scene)
+
+    def _served_request(self, server: _Server, scene: Scene) -> tuple[bytes, tuple | None]:
+        """The request for `server`, and where a GLCS reply's image would lie (None: no shared memory, the
+        whole request goes through the pipe)."""
+        shared = server.shared
+        if shared is None:
+            return self._pipe_request(scene), None
+        layout, arrays, size = pack_draws(scene.draws)
+        try:
+            place = shared.place(size, scene.width * scene.height * 4)
+        except OSError as e:
+            raise BackendError(f"{self.who}: cannot make {size + scene.width * scene.height * 4} bytes of shared "
+                               f"memory for scene {scene.id}: {e.strerror or e}") from None
+        write_payload(arrays, shared.buffer, 0, np.dtype("<f8"))
+        return _binary_header(scene, layout, size, place), (shared.buffer, place["image_offset"])
 
     def _render_once(self, scene: Scene, request: bytes) -> np.ndarray:
         try:
@@ -611,18 +708,24 @@ class ExecBackend:
         if self._server is not None and not self._server.alive():
             self._drop_server(kill=False)  # it exited after its last reply: restart it
         if self._server is None:
+            if self.shared_memory and self._shared is None:
+                try:
+                    self._shared = SharedMemory()
+                except OSError:  # memfd refused (a sandbox): the pipes, as protocol 3
+                    self.shared_memory = False
             try:
-                self._server = _Server(self.argv + ["--serve"])
+                self._server = _Server(self.argv + ["--serve"], self._shared)
             except OSError as e:
                 raise BackendError(f"{self.who} --serve: cannot start: {e.strerror or e}") from None
         return self._server
 
-    def _render_served(self, scene: Scene, request: bytes) -> np.ndarray:
+    def _render_served(self, scene: Scene) -> np.ndarray:
         server = self._start_server()
         fresh = server.exchanges == 0
         mark = server.stderr.total
         try:
             try:
+                request, shared = self._served_request(server, scene)
                 payload = server.exchange(request, self.timeout, max_reply_bytes(scene))
             except ServerDied as e:
                 if fresh or not e.quit_cleanly:
@@ -632,6 +735,7 @@ class ExecBackend:
                 self._drop_server(kill=False)
                 server = self._start_server()
                 mark = server.stderr.total
+                request, shared = self._served_request(server, scene)  # the payload again: it had the memory
                 payload = server.exchange(request, self.timeout, max_reply_bytes(scene))
         except ProgramTimeout:
             self._drop_server(kill=True)
@@ -643,7 +747,7 @@ class ExecBackend:
             raise BackendError(f"{self.who} --serve {e} on scene {scene.id} (the server is restarted for the next scene); "
                                f"{stderr_tail(server.stderr.since(mark))}") from None
         try:
-            return decode_image(payload, scene, self.who)
+            return decode_image(payload, scene, self.who, shared)
         except BackendError as e:
             time.sleep(0.05)  # let the collector catch what the server logged with its error reply
             raise BackendError(f"{e} (scene {scene.id}); {stderr_tail(server.stderr.since(mark))}") from None
@@ -656,6 +760,9 @@ class ExecBackend:
     def close(self) -> None:
         self._closed = True
         self._drop_server(kill=False)
+        if self._shared is not None:
+            self._shared.close()
+            self._shared = None
 
     def __enter__(self) -> "ExecBackend":
         return self

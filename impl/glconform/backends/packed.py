@@ -56,10 +56,11 @@ def pack_draws(draws) -> tuple[list, list[np.ndarray], int]:
     return layout, arrays, offset
 
 
-def write_payload(arrays: list[np.ndarray], buffer, offset: int = 0) -> None:
-    """Copy pack_draws' arrays into `buffer` (a writable buffer) from byte `offset` on, back to back."""
+def write_payload(arrays: list[np.ndarray], buffer, offset: int = 0, dtype=np.float64) -> None:
+    """Copy pack_draws' arrays into `buffer` (a writable buffer) from byte `offset` on, back to back, as `dtype`
+    (a float64 of either byte order: the protocol's is little-endian)."""
     for array in arrays:
-        np.copyto(np.ndarray(array.shape, np.float64, buffer=buffer, offset=offset), array)
+        np.copyto(np.ndarray(array.shape, dtype, buffer=buffer, offset=offset), array)
         offset += array.nbytes
 
 
