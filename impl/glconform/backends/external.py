@@ -42,7 +42,6 @@ from .packed import ATTRIBUTES, pack_draws, write_payload
 PROTOCOL_VERSION = 4
 PROTOCOLS = (1, 2, 3, 4)     # the versions this glconform speaks; a describe without "protocol" is version 1
 BINARY_PROTOCOL = 3          # from this version on, requests carry the vertex arrays as binary payload
-SHARED_MEMORY_PROTOCOL = 4   # from this version on, a server may ask for shared memory ("shared_memory": true)
 SHARED_MEMORY_FD = "GLCONFORM_SHARED_MEMORY_FD"  # the environment variable naming the server's descriptor
 SHARED_IMAGE_ALIGN = 64      # the image's offset in the shared memory: the payload's end, rounded up to this
 PAYLOAD_TYPE = "float64"     # protocol 3: IEEE 754 binary64, little-endian (the Scene's numbers exactly)
@@ -66,7 +65,7 @@ STDERR_TAIL_CHARS = 2000
 DESCRIBE_FIELDS_V1 = ("protocol", "name", "vendor", "renderer", "version", "subpixel_bits", "features", "serve",
                       "notes")
 DESCRIBE_FIELDS_V2 = DESCRIBE_FIELDS_V1 + ("alpha_bits",)
-DESCRIBE_FIELDS_V4 = DESCRIBE_FIELDS_V2 + ("shared_memory",)
+DESCRIBE_FIELDS_V4 = DESCRIBE_FIELDS_V2 + ("shared_memory",)  # version 4: a server may ask for shared memory
 DESCRIBE_FIELDS = {1: DESCRIBE_FIELDS_V1, 2: DESCRIBE_FIELDS_V2, 3: DESCRIBE_FIELDS_V2,  # version 3 changed requests
                    4: DESCRIBE_FIELDS_V4}
 PIPE_BYTES = 1 << 20         # a server's pipes are enlarged to this (Linux's default limit): fewer wake-ups per image
