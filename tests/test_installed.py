@@ -1,7 +1,11 @@
 """The installed package is the product: build the wheel, install it into a fresh virtual environment, and from an
 empty directory (no checkout, no golden store: the reference renders live) check the C example and a Python backend
 with `glconform run` and with pytest through the installed suite; the verdicts equal the checkout's (which compares
-with its golden references), and shards of the installed run merge to the unsharded run."""
+with its golden references), and shards of the installed run merge to the unsharded run.
+
+The installed kernels are the checkout's, byte for byte: they are given the checkout's numba cache (compiled by
+bootstrap.sh, `python -m glconform.compile`, from scratch), so the installed runs load them instead of compiling
+the same code a second time (about 20 s of CPU). Without that cache they compile, as on a user's first run."""
 
 from __future__ import annotations
 
@@ -52,7 +56,25 @@ def installed(tmp_path_factory) -> Path:
     assert install.returncode == 0, install.stderr
     where = _run([python, "-c", "import glconform; print(glconform.__file__)"], work).stdout.strip()
     assert where.startswith(purelib), where  # the wheel's copy, not this tree's
+    _lend_compiled_kernels(Path(purelib))
     return venv
+
+
+def _lend_compiled_kernels(purelib: Path) -> None:
+    """Copy the checkout's numba cache (index and compiled code, __pycache__/*.nbi and *.nbc) beside the installed
+    copies of the same modules, and give those sources the checkout's modification times: numba keeps a cache while
+    its source's (mtime, size) is the one it was compiled from, and pip writes the files anew."""
+    source = ROOT / "impl"
+    for index in source.glob("glconform/**/__pycache__/*.nbi"):
+        module = index.parent.parent / (index.name.split(".")[0] + ".py")
+        installed = purelib / module.relative_to(source)
+        if not installed.is_file() or installed.read_bytes() != module.read_bytes():
+            continue  # only the same code shares compiled code
+        for cached in index.parent.glob(index.name[:-len(".nbi")] + ".*"):
+            (installed.parent / "__pycache__").mkdir(exist_ok=True)
+            shutil.copy2(cached, installed.parent / "__pycache__" / cached.name)
+        stat = module.stat()
+        os.utime(installed, ns=(stat.st_atime_ns, stat.st_mtime_ns))
 
 
 @pytest.fixture(scope="module")
