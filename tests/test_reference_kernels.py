@@ -203,3 +203,17 @@ def test_line_fragment_list_is_the_wide_line_fragments_of_lines_py(bits):
     assert len(seg) > 10 * len(vertices)
     empty = kernels.line_fragment_list(np.zeros((0, 2, 2), np.int64), bits, 1)
     assert empty[0].shape == (0,) and empty[1].shape == (0, 2)
+
+
+@pytest.mark.parametrize("clear", [(0.2, 0.4, 0.6, 0.8), (1.0, 0.0, 0.5, 0.0), (0.0, 0.0, 0.0, 1.0)])
+def test_the_clear_colour_fills_every_pixel_the_primitives_leave(clear):
+    """glClear (GL 4.6 section 17.4.3) writes the clear colour, converted to unsigned normalized 8 bits by
+    round(c x 255) (section 2.3.5.2), into every pixel: channel by channel, on both paths; a triangle in one corner
+    covers only its own pixels."""
+    scene = Scene(id="test/clear", width=7, height=5, clear_color=clear, projection=pixel_ortho(7, 5),
+                  draws=(Draw("triangles", ((0, 0), (3, 0), (0, 3)), ((0.0, 1.0, 0.0, 1.0),) * 3),))
+    want = [int(c * 255 + 0.5) for c in clear]
+    for image in (render(scene), render_by_fragments(scene)):
+        drawn = np.zeros((5, 7), bool)
+        drawn[0, 0] = drawn[0, 1] = drawn[1, 0] = True  # centres with x + y < 3 (those on x + y = 3: a right edge)
+        assert (image[~drawn] == want).all() and (image[drawn] == (0, 255, 0, 255)).all()
