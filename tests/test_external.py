@@ -693,13 +693,17 @@ def test_a_bad_reply_to_a_binary_request_is_one_line_naming_the_field(tmp_path):
 SHARED_SERVER = r'''
 import json, mmap, os, struct, sys
 PROTOCOL = int(sys.argv[1])
+LIMIT = int(sys.argv[2]) if sys.argv[2].isdigit() else None  # requests served, then exit 0
 if "--describe" in sys.argv:
     print(json.dumps({"protocol": PROTOCOL, "name": "shm", "serve": True,
                       **({"shared_memory": True} if PROTOCOL == 4 else {})}))
     sys.exit()
 fd = int(os.environ.get("GLCONFORM_SHARED_MEMORY_FD", "-1"))
 sys.stderr.write(f"shm: descriptor {fd}\n")
-for line in sys.stdin.buffer:
+for served, line in enumerate(sys.stdin.buffer):
+    if served == LIMIT:  # quits without a word, as a server of a fixed number of scenes does, spoiling the payload
+        os.pwrite(fd, bytes(64), 0)
+        sys.exit(0)
     header = json.loads(line)
     place = header.get("shared_memory")
     if place is None:  # the payload follows on stdin
@@ -750,6 +754,20 @@ def test_a_protocol_4_server_takes_the_arrays_from_and_leaves_the_image_in_share
     with ExecBackend([sys.executable, str(script), "4"], timeout=10, shared_memory=False) as backend:
         assert not backend.shared_memory and "shared memory" not in backend.describe().notes
         assert (backend.render(shared_scene("pipe")) == (5, 12, 0, 255)).all()  # the payload came on stdin
+
+
+def test_a_server_that_quits_is_restarted_on_the_same_shared_memory(tmp_path):
+    """A server serving two scenes, then exiting with status 0 on the third request (after zeroing the memory's
+    first bytes): a fresh server gets the same memory and the request again, its payload written anew, and the
+    image is that scene's."""
+    script = tmp_path / "shm.py"
+    script.write_text(SHARED_SERVER)
+    with ExecBackend([sys.executable, str(script), "4", "2"], timeout=10) as backend:
+        first = backend._start_server()
+        for case in ("ok", "ok"):
+            assert (backend.render(shared_scene(case)) == (5, 12, 64, 255)).all()
+        big = backend.render(shared_scene("ok", size=(40, 30), vertices=1000))
+        assert (big == (5, 12, 123, 255)).all() and backend._server is not first
 
 
 def test_a_glcs_reply_to_a_request_without_shared_memory_is_an_error(tmp_path):
