@@ -300,11 +300,12 @@ def _beneath(pids: np.ndarray, facts: PixelFacts, tris: Primitives, colours: np.
     return (other & ~own)[pids]
 
 
-def _hits(facts: PixelFacts, unit: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Hit counts of both images (additive blending, one colour for every triangle): k units for k hits."""
+def _hits(facts: PixelFacts, unit: np.ndarray, pids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Hit counts of both images at pixels pids (additive blending, one colour for every triangle): k units for k
+    hits."""
     out = []
     for values, cov in ((facts.expected, facts.covered_e), (facts.actual, facts.covered_a)):
-        out.append(np.where(cov, np.maximum(hit_counts(values, facts.clear, unit), 1), 0))
+        out.append(np.where(cov[pids], np.maximum(hit_counts(values[pids], facts.clear, unit), 1), 0))
     return out[0], out[1]
 
 
@@ -326,51 +327,52 @@ def classify_triangles(scene: Scene, facts: PixelFacts, tris: Primitives, layout
     notes: list[str] = []
     p0, p1, _ = triangle_edges(tris)
     differs = facts.differs & region
+    # every category is of differing pixels: the steps below are per differing pixel (position k of `asked`)
     asked = np.flatnonzero(differs)  # only differing pixels ask for the bands
     in_band = np.zeros(W * H, bool)
     in_band[asked] = near_any(asked, p0, p1, band, W, H)
     shared = shared_edge_centres(tris, bits, band, W, H, differs)
-    judged = shared.judged & differs & facts.covered_e
+    covered_e, covered_a = facts.covered_e[asked], facts.covered_a[asked]
+    beyond = facts.diff[asked] > shading_lsb  # past the shading gate
+    judged = shared.judged[asked] & covered_e
     colours = _vertex_colours(tris, layout, scene.shade_model == "flat")
     # hit counts: with additive blending and one colour for every triangle, a pixel holds k units for k hits
-    count_e = facts.covered_e.view(np.uint8)  # a covered pixel is one hit (0 or 1, compared only: no copy)
-    count_a = facts.covered_a.view(np.uint8)
+    count_e, count_a = covered_e, covered_a  # a covered pixel is one hit (0 or 1, compared only)
     unit = _unit_colour(colours) if facts.additive else None
     if unit is not None and not facts.alpha_compared:
         unit = unit.copy()
         unit[3] = 0  # never count in a channel the backend does not have
     counting = unit is not None and bool(np.any(unit > 0))
     if counting:
-        count_e, count_a = _hits(facts, unit)
+        count_e, count_a = _hits(facts, unit, asked)
     # centres on shared edges: covered as often as in the reference (14.6.1), else a gap or a double hit
     gap = judged & (count_a < count_e)
     double = judged & (count_a > count_e)
     if counting and hit_counts(facts.expected, facts.clear, unit).max() <= 1:
         # a mesh covering every pixel at most once: a centre on a shared edge hit twice was produced by both
         # triangles, also where the edge meets the outer boundary (no tie rule takes a boundary vertex twice)
-        double |= differs & shared.on_edge & (count_a >= 2)
+        double |= shared.on_edge[asked] & (count_a >= 2)
     if not counting:  # colour tells triangles apart: a centre showing what lies beneath the mesh is a gap too
-        g = np.flatnonzero(judged & facts.covered_a & (facts.diff > shading_lsb))
+        k = np.flatnonzero(judged & covered_a & beyond)
         if facts.additive:  # one hit fewer or more of a triangle sharing the edge
-            fewer, more = _additive_hits(g, facts, tris, colours, band, shading_lsb, raster, shared.sharing)
-            gap[g[fewer]] = True
-            double[g[more]] = True
+            fewer, more = _additive_hits(asked[k], facts, tris, colours, band, shading_lsb, raster, shared.sharing)
+            gap[k[fewer]] = True
+            double[k[more]] = True
         else:
-            gap[g[_beneath(g, facts, tris, colours, band, shading_lsb, raster, shared.sharing)]] = True
+            gap[k[_beneath(asked[k], facts, tris, colours, band, shading_lsb, raster, shared.sharing)]] = True
     if judged.any() and (note := _judged_note(facts, counting)):
         notes.append(note)
-    cdiff = differs & (count_e != count_a) & ~double & ~gap
+    cdiff = (count_e != count_a) & ~double & ~gap
     # covered in both with the same count, colour beyond the gate: another triangle's fragment (ownership in the
     # band, coverage outside it), else left to the shading gates
-    q = np.flatnonzero(differs & ~cdiff & ~gap & ~double & facts.covered_e & facts.covered_a
-                       & (facts.diff > shading_lsb))
-    cdiff[q[_other_fragments(q, in_band, facts, tris, colours, band, shading_lsb, raster)]] = True
-    ownership = cdiff & in_band
-    coverage = cdiff & ~in_band
-    handled = gap | double | ownership | coverage
+    k = np.flatnonzero(~cdiff & ~gap & ~double & covered_e & covered_a & beyond)
+    cdiff[k[_other_fragments(asked[k], in_band, facts, tris, colours, band, shading_lsb, raster)]] = True
+    band_k = in_band[asked]
+    handled = np.zeros(W * H, bool)
+    handled[asked[gap | double | cdiff]] = True
+    g, d, o, c = asked[gap], asked[double], asked[cdiff & band_k], asked[cdiff & ~band_k]
 
     findings = []
-    g, d, o, c = (np.flatnonzero(m) for m in (gap, double, ownership, coverage))
     if len(g):
         findings.append(_finding("gap", g, W, f"gap: {len(g)} pixel centre(s) on (or within {CRACK_PX:g} px of) an "
                                               f"edge shared by two triangles produced by neither"))
