@@ -782,15 +782,16 @@ def test_a_glcs_reply_to_a_request_without_shared_memory_is_an_error(tmp_path):
 
 
 def serve_with_memory(softrast: Path, memory_bytes: int | None, requests: bytes,
-                      payload: bytes = b"") -> tuple[list[bytes], subprocess.CompletedProcess]:
-    """softrast --serve given a fresh shared memory of memory_bytes (None: none) holding `payload` at byte 0; its
-    replies, split by their length prefixes."""
+                      payload: bytes = b"") -> tuple[list[bytes], subprocess.CompletedProcess, bytes]:
+    """softrast --serve given a fresh shared memory of memory_bytes (None: none) holding `payload` at byte 0: its
+    replies, split by their length prefixes, the process, and the memory's bytes after it ended."""
     fd = os.memfd_create("test")
     try:
         os.ftruncate(fd, memory_bytes or 0)
         os.pwrite(fd, payload, 0)
-        env = {**os.environ, SHARED_MEMORY_FD: str(fd)} if memory_bytes is not None else dict(os.environ)
-        env.pop(SHARED_MEMORY_FD, None) if memory_bytes is None else None
+        env = {k: v for k, v in os.environ.items() if k != SHARED_MEMORY_FD}
+        if memory_bytes is not None:
+            env[SHARED_MEMORY_FD] = str(fd)
         done = subprocess.run([str(softrast), "--serve"], input=requests, capture_output=True, env=env,
                               pass_fds=(fd,), timeout=30)
         replies, out = [], done.stdout

@@ -157,14 +157,20 @@ def _decode_png(data: bytes) -> np.ndarray:
     return image
 
 
+def _image_header(data, scene: Scene) -> tuple[int, int]:
+    """(width, height) of a GLCR or GLCS header (magic, version, width, height), checked against the scene."""
+    magic, version, width, height = RAW_HEADER.unpack_from(bytes(data[:RAW_HEADER.size]))
+    if version != RAW_VERSION:
+        raise BackendError(f"{magic.decode()} image version {version}; this glconform reads version {RAW_VERSION}")
+    if (width, height) != (scene.width, scene.height):
+        raise BackendError(f"image of {width}x{height}; the scene is {scene.width}x{scene.height}")
+    return width, height
+
+
 def _decode_raw(data: bytes, scene: Scene) -> np.ndarray:
     if len(data) < RAW_HEADER.size:
         raise BackendError(f"truncated GLCR header: {len(data)} of {RAW_HEADER.size} bytes")
-    _, version, width, height = RAW_HEADER.unpack_from(data)
-    if version != RAW_VERSION:
-        raise BackendError(f"GLCR image version {version}; this glconform reads version {RAW_VERSION}")
-    if (width, height) != (scene.width, scene.height):
-        raise BackendError(f"image of {width}x{height}; the scene is {scene.width}x{scene.height}")
+    width, height = _image_header(data, scene)
     want = width * height * 4
     got = len(data) - RAW_HEADER.size
     if got < want:
@@ -182,11 +188,7 @@ def _decode_shared(data, scene: Scene, shared: tuple | None) -> np.ndarray:
         raise BackendError("a GLCS reply (image in shared memory), but this request offered no shared memory")
     if len(data) != RAW_HEADER.size:
         raise BackendError(f"GLCS reply of {len(data)} bytes; expected its {RAW_HEADER.size}-byte header alone")
-    _, version, width, height = RAW_HEADER.unpack_from(bytes(data))
-    if version != RAW_VERSION:
-        raise BackendError(f"GLCS image version {version}; this glconform reads version {RAW_VERSION}")
-    if (width, height) != (scene.width, scene.height):
-        raise BackendError(f"image of {width}x{height}; the scene is {scene.width}x{scene.height}")
+    width, height = _image_header(data, scene)
     buffer, offset = shared
     # copied out: the next request reuses the memory, and the program could still write to it
     return np.frombuffer(buffer, np.uint8, width * height * 4, offset).reshape(height, width, 4).copy()
