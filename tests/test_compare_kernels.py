@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from glconform.compare import kernels
-from glconform.compare.proximity import segment_neighbourhood
+from glconform.compare.proximity import neighbourhood_walk, segment_neighbourhood
 
 S = 40
 
@@ -20,6 +20,9 @@ def test_neighbourhood_is_every_pixel_within_reach_of_every_segment():
     p1[0] = p0[0]  # a point segment
     p1[1] = p0[1] + (7.0, 0.0)  # axis-aligned, both majors
     p1[2] = p0[2] + (0.0, -7.0)
+    # through pixel centres: centres at exactly 3 pixels from the segment, beside it and past its ends
+    p0[3], p1[3] = (10.5, 10.5), (20.5, 10.5)
+    p0[4], p1[4] = (30.5, 25.5), (30.5, 12.5)
     where = rng.random(S * S) < 0.7
     for radius in (0.5, 1.5, 3.0):
         for mask in (None, where):
@@ -39,66 +42,65 @@ def test_neighbourhood_is_every_pixel_within_reach_of_every_segment():
             assert len(got) == len(set(got)) and set(got) == want
             assert np.allclose(d, dist[y * S + x, s], rtol=0, atol=1e-12)
             assert np.all(np.diff(s) >= 0)  # segments in order
+            ties = (dist[:, 3:5] == radius) & (mask[:, None] if mask is not None else True)
+            assert radius != 3.0 or ties.sum() >= 8  # the boundary is inclusive, and was met
 
 
-@pytest.mark.parametrize("pixels", [200, 10 ** 7])  # pixel ids of a few digits, of several (radix sort)
-def test_candidate_order_is_the_lexicographic_order(pixels):
+@pytest.mark.parametrize("W, H", [(40, 30), (3000, 2000)])  # pixel ids of a few digits, of several (radix sort)
+def test_line_candidates_are_the_neighbourhood_with_fits_and_expectations_in_lexicographic_order(W, H):
     rng = np.random.default_rng(4)
-    n = 3000
-    cs = rng.integers(0, 50, n)
-    cp = rng.integers(0, pixels, n)
-    cd = rng.integers(0, 4, n) / 2.0  # ties in distance
-    exp_pid = rng.integers(0, pixels, 2000)
-    exp_seg = rng.integers(0, 50, 2000)
-    exp_inner = rng.random(2000) < 0.5
-    at = rng.integers(0, 2000, 1000)  # pairs at expected pixels, of the expecting segment or not
-    cp[:1000] = exp_pid[at]
-    cs[:500] = exp_seg[at[:500]]
-    # both sorted by segment (as segment_neighbourhood and the diamond-exit fragments come), ties in random order
-    by_seg = np.argsort(cs, kind="stable")
-    cs, cp, cd = cs[by_seg], cp[by_seg], cd[by_seg]
+    n = 12
+    p0 = rng.uniform(0, 30, (n, 2))
+    p1 = p0 + rng.uniform(-12, 12, (n, 2))
+    p1[0] = p0[0]  # a point segment
+    where = rng.random(W * H) < 0.8
+    radius = 3.0
+    s, x, y, d = segment_neighbourhood(p0, p1, radius, W, H, where)  # tested above against every pixel
+    pid = y * W + x
+    # diamond-exit fragments: beside the pairs' pixels (within one unit or two) or one pixel outside the viewport;
+    # segments 10 and 11 have none, and fit the pixels beside their endpoints
+    at = rng.integers(0, len(s), 300)
+    frag_seg = s[at]
+    frag_x = x[at] + rng.integers(-2, 3, 300)
+    frag_y = y[at] + rng.integers(-2, 3, 300)
+    frag_x[:20], frag_y[:20] = -1, rng.integers(-1, 3, 20)
+    keep = frag_seg < 10
+    frag_seg, frag_x, frag_y = frag_seg[keep], frag_x[keep], frag_y[keep]
+    by_seg = np.argsort(frag_seg, kind="stable")
+    frag_seg, frag_x, frag_y = frag_seg[by_seg], frag_x[by_seg], frag_y[by_seg]
+    has = np.bincount(frag_seg, minlength=n) > 0
+    ends = rng.integers(0, 20, (n, 2, 2))
+    ends[s[::-1], 0] = np.stack([x, y], axis=1)[::-1]  # the first end at each segment's first pair
+    # counted fragments: at pairs' pixels, of the pair's segment or another, some twice with other inner flags
+    at = rng.integers(0, len(s), 200)
+    exp_pid = pid[at]
+    exp_seg = np.where(rng.random(200) < 0.7, s[at], rng.integers(0, n, 200))
+    exp_inner = rng.random(200) < 0.5
     by_seg = np.argsort(exp_seg, kind="stable")
     exp_pid, exp_seg, exp_inner = exp_pid[by_seg], exp_seg[by_seg], exp_inner[by_seg]
-    order, expecting, inner, position = kernels.candidate_order(cs, cp, cd, exp_pid, exp_seg, exp_inner, pixels)
+
+    walk = neighbourhood_walk(p0, p1, radius, W, H, where)
+    seg, got_pid, dist, expecting, inner, fits, position = kernels.line_candidates(
+        *walk, frag_seg, frag_x, frag_y, has, ends, exp_pid, exp_seg, exp_inner)
+
+    same = s[:, None] == frag_seg[None, :]
+    near = (np.abs(x[:, None] - frag_x[None]) <= 1) & (np.abs(y[:, None] - frag_y[None]) <= 1)
+    at_end = np.all(np.abs(np.stack([x, y], axis=1)[:, None, :] - ends[s]) <= 1, axis=2).any(axis=1)
+    want_fits = (same & near).any(axis=1) | (~has[s] & at_end)
     first = {}
     for k, (p, s_) in enumerate(zip(exp_pid.tolist(), exp_seg.tolist())):
         first.setdefault((p, s_), k)
-    want_exp = np.array([(p, s_) in first for p, s_ in zip(cp.tolist(), cs.tolist())])
+    want_exp = np.array([(p, s_) in first for p, s_ in zip(pid.tolist(), s.tolist())])
     want_inner = np.array([bool(exp_inner[first[(p, s_)]]) if (p, s_) in first else False
-                           for p, s_ in zip(cp.tolist(), cs.tolist())])
-    assert np.array_equal(expecting, want_exp) and np.array_equal(inner, want_inner) and 0 < want_exp.sum() < n
-    want_order = np.lexsort((cd, cp * 4 + (~want_exp) * 2 + ~want_inner))
-    assert np.array_equal(order, want_order)
-    sorted_p = cp[order]
-    want_pos = np.array([int((sorted_p[:k] == sorted_p[k]).sum()) for k in range(n)])
-    assert np.array_equal(position, want_pos)
-
-
-@pytest.mark.parametrize("W, H", [(30, 20), (3000, 2000)])
-def test_fits_near_is_within_one_unit_of_a_fragment_of_the_same_segment(W, H):
-    rng = np.random.default_rng(5)
-    frag_seg = rng.integers(0, 10, 400)
-    frag_x = rng.integers(-3, W + 3, 400)
-    frag_y = rng.integers(-3, H + 3, 400)
-    has = np.bincount(frag_seg, minlength=12) > 0  # segments 10 and 11 have none
-    ends = rng.integers(0, 20, (12, 2, 2))
-    seg = rng.integers(0, 12, 1000)
-    x = rng.integers(0, W, 1000)
-    y = rng.integers(0, H, 1000)
-    at = rng.integers(0, 400, 400)  # queries beside fragments, of their own segment or not, so both answers occur
-    x[:400] = np.clip(frag_x[at] + rng.integers(-2, 3, 400), 0, W - 1)
-    y[:400] = np.clip(frag_y[at] + rng.integers(-2, 3, 400), 0, H - 1)
-    seg[:200] = frag_seg[at[:200]]
-    by_seg = np.argsort(seg, kind="stable")  # both sorted by segment, as the line rules hold them
-    seg, x, y = seg[by_seg], x[by_seg], y[by_seg]
-    by_seg = np.argsort(frag_seg, kind="stable")
-    frag_seg, frag_x, frag_y = frag_seg[by_seg], frag_x[by_seg], frag_y[by_seg]
-    got = kernels.fits_near(seg, x, y, frag_seg, frag_x, frag_y, has, ends, W, H)
-    same = seg[:, None] == frag_seg[None, :]
-    near = (np.abs(x[:, None] - frag_x[None]) <= 1) & (np.abs(y[:, None] - frag_y[None]) <= 1)
-    at_end = np.all(np.abs(np.stack([x, y], axis=1)[:, None, :] - ends[seg]) <= 1, axis=2).any(axis=1)
-    want = (same & near).any(axis=1) | (~has[seg] & at_end)
-    assert np.array_equal(got, want) and want.any() and not want.all()
+                           for p, s_ in zip(pid.tolist(), s.tolist())])
+    order = np.lexsort((d, pid * 4 + (~want_exp) * 2 + ~want_inner))
+    assert 0 < want_exp.sum() < len(s) and 0 < want_fits.sum() < len(s) and want_inner.any()
+    assert (~has[s] & want_fits).any()  # a pair fitting by an endpoint
+    for got, want in ((seg, s), (got_pid, pid), (dist, d), (expecting, want_exp), (inner, want_inner),
+                      (fits, want_fits)):
+        assert np.array_equal(got, want[order])
+    sorted_p = pid[order]
+    assert np.array_equal(position, [int((sorted_p[:k] == sorted_p[k]).sum()) for k in range(len(s))])
 
 
 def test_stable_order_is_numpys_stable_argsort():
@@ -111,13 +113,13 @@ def test_stable_order_is_numpys_stable_argsort():
 
 
 def test_the_per_segment_kernels_refuse_rows_out_of_segment_order():
-    seg = np.array([1, 0])
-    xy = np.array([0, 0])
+    walk = neighbourhood_walk(np.array([[1.0, 1.0], [2.0, 2.0]]), np.array([[3.0, 1.0], [2.0, 3.0]]), 1.0, 4, 4)
+    unsorted, xy = np.array([1, 0]), np.array([0, 0])
+    ends = np.zeros((2, 2, 2), np.int64)
     with pytest.raises(ValueError, match="sorted by segment"):
-        kernels.fits_near(seg, xy, xy, np.array([0]), np.array([0]), np.array([0]), np.ones(2, bool),
-                          np.zeros((2, 2, 2), np.int64), 4, 4)
+        kernels.line_candidates(*walk, unsorted, xy, xy, np.ones(2, bool), ends, xy, np.array([0, 1]), xy > 0)
     with pytest.raises(ValueError, match="sorted by segment"):
-        kernels.candidate_order(seg, xy, np.zeros(2), np.array([0]), np.array([0]), np.array([True]), 16)
+        kernels.line_candidates(*walk, np.array([0, 1]), xy, xy, np.ones(2, bool), ends, xy, unsorted, xy > 0)
 
 
 def test_unique_rows_is_numpys_unique_over_rows():

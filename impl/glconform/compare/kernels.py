@@ -2,9 +2,9 @@
 gives (the same float operations in the same order, the same order of rows), without its sorts and temporaries.
 
 - neighbourhood: the (segment, pixel) pairs within a radius, per segment, column, row (proximity.segment_neighbourhood);
-- candidate_order: the pairs grouped by pixel, those whose segment expects the pixel first (compare.lines);
+- line_candidates: those pairs grouped by pixel, those whose segment expects the pixel first, each with whether it is
+  within one unit of a diamond-exit fragment of its segment (compare.lines);
 - kept_by_segment: the kept pairs, the backend's fragments, grouped by segment with their hits (compare.lines);
-- fits_near: whether a pixel is within one unit of one of its segment's diamond-exit fragments (line_rules);
 - tile_pairs: the (pixel, box) pairs of point queries, boxes binned into tiles (compare.proximity);
 - column_groups: the diamond-exit fragments grouped by (segment, major coordinate) in dense slots (line_rules);
 - pairs_among: whether (segment, pixel) pairs are among others (line_rules' unmatched fragments);
@@ -35,56 +35,68 @@ def _distance(px, py, ax, ay, bx, by):
     return math.hypot(rx - t * dx, ry - t * dy)
 
 
+BAND_MARGIN = 1e-6  # pixels added to a column's band (_column_rows): far beyond float64 rounding at window sizes
+
+
+@njit(cache=True, inline="always")
+def _band(radius, slope):
+    # |v - v(u)| of the pixel centres within radius of a line of that slope (minor per major), with BAND_MARGIN
+    return radius * math.sqrt(1.0 + slope * slope) + BAND_MARGIN
+
+
+@njit(cache=True)
+def _band_cells(live, c_lo, ncol, lo_u, hi_u, u0, v0, slope, reach, radius):
+    """How many cells the neighbourhood walks visit (segments in order, then columns, then the rows of a column,
+    _column_rows): a bound on the pairs they give, counted per column."""
+    cells = 0
+    for s in live:
+        band = _band(radius, slope[s])
+        for c in range(ncol[s]):
+            first, last = _column_rows(c_lo[s] + c, lo_u[s], hi_u[s], u0[s], v0[s], slope[s], reach[s], band)
+            cells += max(last - first + 1, 0)
+    return cells
+
+
 @njit(cache=True)
 def neighbourhood(live, p0, p1, x_major, c_lo, ncol, lo_u, hi_u, u0, v0, slope, reach, radius, width, height,
                   where, use_where):
     """(segment, x, y, distance) of every pixel centre within radius of a live segment: segments in order, then
-    columns (rows for y-major) upwards, then the rows of a column upwards. Two passes: which cells lie in the
-    viewport and `where` (one flag each, read back in order), then the distances of those."""
-    cells = 0
-    for s in live:
-        cells += ncol[s] * (2 * reach[s] + 1)
-    asked = np.zeros(cells, np.bool_)
-    bound = 0
-    i = 0
-    for s in live:
-        for c in range(ncol[s]):
-            col = c_lo[s] + c
-            row0 = _first_row(col, lo_u[s], hi_u[s], u0[s], v0[s], slope[s], reach[s])
-            for r in range(2 * reach[s] + 1):
-                x, y = (col, row0 + r) if x_major[s] else (row0 + r, col)
-                if 0 <= x < width and 0 <= y < height and (not use_where or where[y * width + x]):
-                    asked[i] = True
-                    bound += 1
-                i += 1
+    columns (rows for y-major) upwards, then the rows of a column upwards (_column_rows). The cells are counted per
+    column first, to size the output."""
+    bound = _band_cells(live, c_lo, ncol, lo_u, hi_u, u0, v0, slope, reach, radius)
     seg = np.empty(bound, np.int64)
     xs = np.empty(bound, np.int64)
     ys = np.empty(bound, np.int64)
     ds = np.empty(bound, np.float64)
     k = 0
-    i = 0
     for s in live:
-        rows = 2 * reach[s] + 1
+        band = _band(radius, slope[s])
         for c in range(ncol[s]):
             col = c_lo[s] + c
-            row0 = _first_row(col, lo_u[s], hi_u[s], u0[s], v0[s], slope[s], reach[s])
-            for r in range(rows):
-                if not asked[i + r]:
+            first, last = _column_rows(col, lo_u[s], hi_u[s], u0[s], v0[s], slope[s], reach[s], band)
+            for row in range(first, last + 1):
+                x, y = (col, row) if x_major[s] else (row, col)
+                if not (0 <= x < width and 0 <= y < height and (not use_where or where[y * width + x])):
                     continue
-                x, y = (col, row0 + r) if x_major[s] else (row0 + r, col)
                 d = _distance(x + 0.5, y + 0.5, p0[s, 0], p0[s, 1], p1[s, 0], p1[s, 1])
                 if d <= radius:
                     seg[k], xs[k], ys[k], ds[k] = s, x, y, d
                     k += 1
-            i += rows
     return seg[:k], xs[:k], ys[:k], ds[:k]
 
 
 @njit(cache=True, inline="always")
-def _first_row(col, lo_u, hi_u, u0, v0, slope, reach):
-    # the lowest minor coordinate of a column's cells: the centre line at the column centre, clamped to the segment
+def _column_rows(col, lo_u, hi_u, u0, v0, slope, reach, band):
+    """The minor coordinates [first, last] of a column's cells: those within reach of the centre line at the column
+    centre clamped to the segment, and within band of the unclamped line there (a pixel centre within radius of the
+    segment is within radius of its line: |v - v(u)| <= radius * sqrt(1 + slope^2); band adds a margin for
+    rounding, and the distance still decides)."""
     uc = min(max(col + 0.5, lo_u), hi_u)
-    return np.int64(math.floor(v0 + (uc - u0) * slope)) - reach
+    centre = np.int64(math.floor(v0 + (uc - u0) * slope))
+    line = v0 + (col + 0.5 - u0) * slope
+    first = max(centre - reach, np.int64(math.ceil(line - band - 0.5)))
+    last = min(centre + reach, np.int64(math.floor(line + band - 0.5)))
+    return first, last
 
 
 RADIX_BITS = 11  # digits of the stable radix sort (a 2048-entry histogram stays in the first-level cache)
@@ -156,49 +168,103 @@ def segment_runs(seg, key_seg):
 
 
 @njit(cache=True)
-def candidate_order(cs, cp, cd, exp_pid, exp_seg, exp_inner, n_pixels):
-    """For pairs (segment cs, pixel cp < n_pixels, distance cd), sorted by segment: whether the segment expects the
-    pixel (a diamond-exit fragment (exp_pid, exp_seg), those sorted by segment too), whether as an inner one
-    (exp_inner of its first such fragment), and the pairs' order: by pixel, then expecting and inner before
-    expecting before the rest, then by distance, ties in input order (np.lexsort((cd, cp * 4 + ~expecting * 2 +
-    ~inner))); with, in that order, each pair's position among its pixel's pairs. One segment at a time, its
-    expected pixels are marked in a pixel array and its pairs read there."""
-    n = len(cs)
-    expecting = np.zeros(n, np.bool_)
-    inner = np.zeros(n, np.bool_)
-    tier = np.empty(n, np.int64)
-    mark = np.full(n_pixels, -1, np.int32)  # the first expected row at each pixel (rows < 2^31)
-    for _, i, i_end, j, j_end in segment_runs(cs, exp_seg):
-        for e in range(j, j_end):
-            if mark[exp_pid[e]] < 0:
-                mark[exp_pid[e]] = np.int32(e)
-        for q in range(i, i_end):
-            e = mark[cp[q]]
-            if e >= 0:
-                expecting[q] = True
-                inner[q] = exp_inner[e]
-        for e in range(j, j_end):
-            mark[exp_pid[e]] = -1
-    for q in range(n):
-        tier[q] = (0 if expecting[q] else 2) + (0 if inner[q] else 1)
-    order = stable_order(cp)
-    position = np.empty(n, np.int64)  # of each pair in its pixel's run, in the new order
+def line_candidates(live, p0, p1, x_major, c_lo, ncol, lo_u, hi_u, u0, v0, slope, reach, radius, width, height,
+                    where, use_where, frag_seg, frag_x, frag_y, has_frag, ends, exp_pid, exp_seg, exp_inner):
+    """compare.lines' candidates: the (segment, pixel) pairs of neighbourhood(...) (the same cells, the same
+    distances), each with whether the pixel fits its segment (rule 1's "could be a fragment of it": a fragment of
+    the segment among frag_* within one unit in x and y, or, for a segment without any (has_frag), one of the
+    pixels ends[seg] ((n, 2, 2))), whether the segment expects the pixel (a counted diamond-exit fragment (exp_pid,
+    exp_seg)) and whether as an inner one (exp_inner of its first such fragment). In the pairs' order: by pixel,
+    then expecting and inner before expecting before the rest, then by distance, ties in the neighbourhood's order
+    (np.lexsort((distance, pixel * 4 + ~expecting * 2 + ~inner)) of its rows), with each pair's position among its
+    pixel's pairs. frag_* and exp_* are sorted by segment. One segment at a time, its fragments are marked in a grid
+    of the viewport grown by a pixel, its expected pixels in a pixel array, and its pairs read there.
+    Returns (segment, pixel, distance, expecting, inner, fits, position)."""
+    _check_sorted(exp_seg)  # segment_runs checks the others
+    seg, xs, ys, dist = neighbourhood(live, p0, p1, x_major, c_lo, ncol, lo_u, hi_u, u0, v0, slope, reach, radius,
+                                      width, height, where, use_where)
+    k = len(seg)
+    W2 = width + 2
+    grid = np.zeros(W2 * (height + 2), np.bool_)
+    mark = np.full(width * height, -1, np.int32)  # the first expected row at each pixel (rows < 2^31)
+    pid = np.empty(k, np.int64)
+    fits = np.empty(k, np.bool_)
+    tier = np.empty(k, np.int64)
+    for s, i, i_end, f, f_end in segment_runs(seg, frag_seg):
+        e, e_end = np.searchsorted(exp_seg, s), np.searchsorted(exp_seg, s + 1)
+        _mark_fragments(grid, frag_x, frag_y, f, f_end, width, height, True)
+        for q in range(e, e_end):
+            if mark[exp_pid[q]] < 0:
+                mark[exp_pid[q]] = np.int32(q)
+        for a in range(i, i_end):
+            x, y = xs[a], ys[a]
+            pid[a] = y * width + x
+            fits[a] = _fits_grid(grid, x, y, W2) if has_frag[s] else _fits_ends(ends, s, x, y)
+            q = mark[pid[a]]
+            tier[a] = 3 if q < 0 else (0 if exp_inner[q] else 1)
+        _mark_fragments(grid, frag_x, frag_y, f, f_end, width, height, False)
+        for q in range(e, e_end):
+            mark[exp_pid[q]] = -1
+    order, position = _pixel_order(pid, dist, tier)
+    out_seg = np.empty(k, np.int64)
+    out_pid = np.empty(k, np.int64)
+    out_dist = np.empty(k, np.float64)
+    expecting = np.empty(k, np.bool_)
+    inner = np.empty(k, np.bool_)
+    out_fits = np.empty(k, np.bool_)
+    for a in range(k):
+        q = order[a]
+        out_seg[a], out_pid[a], out_dist[a], out_fits[a] = seg[q], pid[q], dist[q], fits[q]
+        expecting[a], inner[a] = tier[q] < 3, tier[q] == 0
+    return out_seg, out_pid, out_dist, expecting, inner, out_fits, position
+
+
+@njit(cache=True, inline="always")
+def _mark_fragments(grid, frag_x, frag_y, f, f_end, width, height, value):
+    # the fragments of the viewport grown by a pixel (those further out are never within one unit of it)
+    for g in range(f, f_end):
+        if -1 <= frag_x[g] <= width and -1 <= frag_y[g] <= height:
+            grid[(frag_y[g] + 1) * (width + 2) + frag_x[g] + 1] = value
+
+
+@njit(cache=True, inline="always")
+def _fits_grid(grid, x, y, W2):
+    c0 = (y + 1) * W2 + x + 1
+    return (grid[c0 - W2 - 1] or grid[c0 - W2] or grid[c0 - W2 + 1] or grid[c0 - 1] or grid[c0]
+            or grid[c0 + 1] or grid[c0 + W2 - 1] or grid[c0 + W2] or grid[c0 + W2 + 1])
+
+
+@njit(cache=True, inline="always")
+def _fits_ends(ends, s, x, y):
+    for k in range(2):
+        if abs(x - ends[s, k, 0]) <= 1 and abs(y - ends[s, k, 1]) <= 1:
+            return True
+    return False
+
+
+@njit(cache=True)
+def _pixel_order(pid, dist, tier):
+    """The rows' order by pixel, then tier, then distance, ties in row order, and each row's position among its
+    pixel's rows in that order: a stable radix sort by pixel, then an insertion sort of each pixel's few rows."""
+    n = len(pid)
+    order = stable_order(pid)
+    position = np.empty(n, np.int64)
     first = 0
     for a in range(n + 1):
-        if a < n and cp[order[a]] == cp[order[first]]:
+        if a < n and pid[order[a]] == pid[order[first]]:
             continue
-        for c in range(first + 1, a):  # insertion sort of the pixel's few pairs by (tier, distance): stable
+        for c in range(first + 1, a):  # stable
             row = order[c]
             b = c - 1
             while b >= first and (tier[order[b]] > tier[row]
-                                  or (tier[order[b]] == tier[row] and cd[order[b]] > cd[row])):
+                                  or (tier[order[b]] == tier[row] and dist[order[b]] > dist[row])):
                 order[b + 1] = order[b]
                 b -= 1
             order[b + 1] = row
         for c in range(first, a):
             position[c] = c - first
         first = a
-    return order, expecting, inner, position
+    return order, position
 
 
 @njit(cache=True)
@@ -247,36 +313,6 @@ def kept_by_segment(pid, seg, fits, act, kept, hits, count_a, n_seg):
             h += 1
         first = end
     return out_seg, out_pid, out_hits, out_fit, out_movable, out_kept, bounds
-
-
-@njit(cache=True)
-def fits_near(seg, x, y, frag_seg, frag_x, frag_y, has_frag, ends, width, height):
-    """For each (seg, x, y) with (x, y) in the viewport, sorted by segment: a fragment of the same segment among
-    frag_* (sorted by segment too) lies within one unit in x and y (the fragments may lie one pixel outside the
-    viewport; those further out are never near), or, for a segment without fragments (has_frag), one of the two
-    pixels ends[seg] ((n, 2, 2)) does. One segment at a time, its fragments are marked in a grid of the viewport
-    grown by a pixel and its queries read the 3 x 3 cells around them."""
-    W2 = width + 2
-    grid = np.zeros(W2 * (height + 2), np.bool_)
-    out = np.zeros(len(seg), np.bool_)
-    for s, i, i_end, j, j_end in segment_runs(seg, frag_seg):
-        if not has_frag[s]:
-            for q in range(i, i_end):
-                for k in range(2):
-                    if abs(x[q] - ends[s, k, 0]) <= 1 and abs(y[q] - ends[s, k, 1]) <= 1:
-                        out[q] = True
-            continue
-        for f in range(j, j_end):
-            if -1 <= frag_x[f] <= width and -1 <= frag_y[f] <= height:
-                grid[(frag_y[f] + 1) * W2 + frag_x[f] + 1] = True
-        for q in range(i, i_end):
-            c0 = (y[q] + 1) * W2 + x[q] + 1
-            out[q] = (grid[c0 - W2 - 1] or grid[c0 - W2] or grid[c0 - W2 + 1] or grid[c0 - 1] or grid[c0]
-                      or grid[c0 + 1] or grid[c0 + W2 - 1] or grid[c0 + W2] or grid[c0 + W2 + 1])
-        for f in range(j, j_end):
-            if -1 <= frag_x[f] <= width and -1 <= frag_y[f] <= height:
-                grid[(frag_y[f] + 1) * W2 + frag_x[f] + 1] = False
-    return out
 
 
 @njit(cache=True)

@@ -212,18 +212,6 @@ class ExpectedGroups:
         return out
 
 
-def fits_segment(ctx: LineContext, seg: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Whether a pixel (x, y) in the viewport could be a fragment of the segment under rule 1: within one unit in x
-    and y of one of its diamond-exit fragments, or, for a segment without any, of a pixel holding an endpoint. The
-    queries are sorted by segment, as the diamond-exit fragments are."""
-    g = ctx.groups
-    x, y = np.ascontiguousarray(x), np.ascontiguousarray(y)
-    assert not len(x) or (x.min() >= 0 and x.max() < ctx.W and y.min() >= 0 and y.max() < ctx.H)
-    from . import kernels  # numba: imported on first use, not with the package
-    return kernels.fits_near(seg, x, y, ctx.seg_e, np.ascontiguousarray(ctx.xy_e[:, 0]),
-                             np.ascontiguousarray(ctx.xy_e[:, 1]), g.has_e, g.ends, ctx.W, ctx.H)
-
-
 @dataclass
 class _Correspondence:
     offset: np.ndarray    # (n,) the chosen major-axis offset per segment

@@ -32,10 +32,10 @@ from ..reference.geometry import AttributeLayout, Primitives
 from ..scene import Scene
 from . import line_rules
 from .line_rules import ALLOWED, VIOLATION  # noqa: F401 (the line categories, re-exported)
-from .line_rules import ExpectedGroups, LineContext, fits_segment
+from .line_rules import ExpectedGroups, LineContext
 from .keys import run_starts, unique
 from .pixels import LineRaster, PixelFacts, channel_max, hit_counts
-from .proximity import near_points, segment_neighbourhood, segments_near_segments
+from .proximity import near_points, neighbourhood_walk, segment_neighbourhood, segments_near_segments
 from .verdict import Finding
 
 CAPTURE_PX = 3.0      # a fragment further than this from every segment is not a line fragment: "coverage"
@@ -87,26 +87,28 @@ class _Candidates:
     inner: np.ndarray     # the segment expects the pixel, and not as its first or last fragment
     first: np.ndarray     # first pair of each pixel
     rank: np.ndarray      # position of the pair among its pixel's pairs
-    fits: np.ndarray      # the pixel could be a fragment of the segment (line_rules.fits_segment)
+    fits: np.ndarray      # the pixel could be a fragment of the segment (rule 1, see _candidates)
 
 
 def _candidates(ctx: LineContext, relevant: np.ndarray) -> _Candidates:
-    W = ctx.W
+    """The (segment, pixel) pairs within capture reach of the relevant pixels ((N,) bool), grouped by pixel: the
+    segments that expect a pixel first (those that cannot spare it before those for which it is a first or last
+    fragment, which rule 2 lets them omit), then by distance; with whether the pixel could be the segment's fragment
+    under rule 1: within one unit in x and y of one of its diamond-exit fragments, or, for a segment without any, of
+    a pixel holding an endpoint. One compiled walk (kernels.line_candidates)."""
     capture = CAPTURE_PX + (ctx.width - 1) / 2
     v0, v1 = ctx.lines.vertices[:, 0] / ctx.s, ctx.lines.vertices[:, 1] / ctx.s
-    cs, cx, cy, cd = segment_neighbourhood(v0, v1, capture, W, ctx.H, relevant)
-    cp = cy * W + cx
-    e = ctx.use_e
-    # whether the pixel could be the segment's fragment, while the pairs are still in segment order
-    fits = fits_segment(ctx, cs, cx, cy) if len(cp) else np.zeros(0, bool)
-    # the segments that expect a pixel first (those that cannot spare it before those for which it is a first or
-    # last fragment, which rule 2 lets them omit), then by distance
+    walk = neighbourhood_walk(v0, v1, capture, ctx.W, ctx.H, relevant)
+    if walk is None:
+        none = np.zeros(0, bool)
+        return _Candidates(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0), none, none, none,
+                           np.zeros(0, np.int64), none)
+    g, e = ctx.groups, ctx.use_e
     from . import kernels  # numba: imported on first use, not with the package
-    order, expecting, inner, rank = kernels.candidate_order(cs, cp, cd, ctx.pid_e[e], ctx.seg_e[e],
-                                                            ctx.groups.inner_e[e], ctx.N)
-    cs, cp, cd, expecting, inner, fits = cs[order], cp[order], cd[order], expecting[order], inner[order], fits[order]
-    first = rank == 0
-    return _Candidates(cs, cp, cd, expecting, inner, first, rank, fits)
+    seg, pid, dist, expecting, inner, fits, rank = kernels.line_candidates(
+        *walk, ctx.seg_e, np.ascontiguousarray(ctx.xy_e[:, 0]), np.ascontiguousarray(ctx.xy_e[:, 1]), g.has_e, g.ends,
+        ctx.pid_e[e], ctx.seg_e[e], g.inner_e[e])
+    return _Candidates(seg, pid, dist, expecting, inner, rank == 0, rank, fits)
 
 
 def _asked(ctx: LineContext, relevant: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:

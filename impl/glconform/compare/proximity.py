@@ -56,12 +56,22 @@ def segment_neighbourhood(p0: np.ndarray, p1: np.ndarray, radius: float, width: 
     p0, p1: (n, 2) float window coordinates; where: (width * height,) bool, only those pixels (the rows at the
     others dropped before any distance is computed). Returns (segment index, x, y, distance), one row per
     (segment, pixel)."""
+    walk = neighbourhood_walk(p0, p1, radius, width, height, where)
+    if walk is None:
+        return (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
+    from . import kernels  # numba: imported on first use, not with the package
+    return kernels.neighbourhood(*walk)
+
+
+def neighbourhood_walk(p0: np.ndarray, p1: np.ndarray, radius: float, width: int, height: int,
+                       where: np.ndarray | None = None) -> tuple | None:
+    """The arguments of the compiled neighbourhood walks (kernels.neighbourhood, kernels.line_candidates): per
+    segment its columns along the major axis and the rows of each; None where no segment has a cell in view."""
     p0 = np.asarray(p0, dtype=np.float64).reshape(-1, 2)
     p1 = np.asarray(p1, dtype=np.float64).reshape(-1, 2)
     n = len(p0)
-    empty = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
     if n == 0:
-        return empty
+        return None
     d = p1 - p0
     x_major = np.abs(d[:, 0]) >= np.abs(d[:, 1])
     rows = np.arange(n)
@@ -84,12 +94,11 @@ def segment_neighbourhood(p0: np.ndarray, p1: np.ndarray, radius: float, width: 
     cells = ncol * nrow
     live = np.flatnonzero(cells > 0)
     if len(live) == 0:
-        return empty
+        return None
     use_where = where is not None
     mask = np.ascontiguousarray(where, dtype=bool) if use_where else np.zeros(1, bool)
-    from . import kernels  # numba: imported on first use, not with the package
-    return kernels.neighbourhood(live, p0, p1, x_major, c_lo, ncol, lo_u, hi_u, u0, v0, slope, reach,
-                                 float(radius), int(width), int(height), mask, use_where)
+    return (live, p0, p1, x_major, c_lo, ncol, lo_u, hi_u, u0, v0, slope, reach, float(radius), int(width),
+            int(height), mask, use_where)
 
 
 def near_mask(p0: np.ndarray, p1: np.ndarray, radius: float, width: int, height: int) -> np.ndarray:
