@@ -576,9 +576,8 @@ def _fragment_sets(scene: Scene, lines: Primitives, tris: Primitives, layout, ra
                 index = near[index]
             else:
                 index, xy = line_raster.fragments()
-                inside = (xy[:, 0] >= 0) & (xy[:, 0] < W) & (xy[:, 1] >= 0) & (xy[:, 1] < H)
-                keep = np.flatnonzero(inside)
-                keep = keep[wanted[xy[keep, 1] * W + xy[keep, 0]]]
+                inside, pid = line_raster.pixel_ids()
+                keep = np.flatnonzero(inside & wanted[pid])
                 index, xy, weights = line_fragment_weights(scene, prims, reference_bits, index[keep], xy[keep])
             if len(index):
                 f = _fragment_values(scene, prims, table, flat, index, xy, weights, reference_bits, kind == "lines")

@@ -288,8 +288,7 @@ def _context(scene: Scene, facts: PixelFacts, raster: LineRaster, region: np.nda
     delta = v1 - v0
     # lines clipped at the guard band take their whole snapped segment's fragments (13.7: clipping moves no fragment)
     seg_e, xy_e = raster.fragments()
-    in_view = (xy_e[:, 0] >= 0) & (xy_e[:, 0] < W) & (xy_e[:, 1] >= 0) & (xy_e[:, 1] < H)
-    pid_e = np.where(in_view, xy_e[:, 1] * W + xy_e[:, 0], 0)
+    in_view, pid_e = raster.pixel_ids()
     use_e = in_view & region[pid_e]
     x_major = np.abs(delta[:, 0]) >= np.abs(delta[:, 1])
     return LineContext(scene=scene, facts=facts, lines=lines, W=W, H=H, s=s, width=width, x_major=x_major,

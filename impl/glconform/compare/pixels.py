@@ -117,6 +117,7 @@ class LineRaster:
         self.lines, self.bits, self.width, self.height = lines, bits, scene.width, scene.height
         self.line_width = line_width_px(scene.line_width)
         self._fragments: tuple[np.ndarray, np.ndarray] | None = None
+        self._pixel_ids: tuple[np.ndarray, np.ndarray] | None = None
 
     def fragments(self) -> tuple[np.ndarray, np.ndarray]:
         """(segment, (k, 2) x y) of every fragment (read-only arrays)."""
@@ -126,12 +127,19 @@ class LineRaster:
                 lines.vertices, lines.exact_ends, self.line_width, self.bits, viewport, compiled=True))
         return self._fragments
 
-    def in_view(self) -> np.ndarray:
-        """(k, 2) x y of the fragments inside the viewport."""
-        if len(self.lines.order) == 0:
-            return np.zeros((0, 2), np.int64)
-        xy = self.fragments()[1]
-        return xy[(xy[:, 0] >= 0) & (xy[:, 0] < self.width) & (xy[:, 1] >= 0) & (xy[:, 1] < self.height)]
+    def pixel_ids(self) -> tuple[np.ndarray, np.ndarray]:
+        """(inside, pid): per fragment of fragments(), whether it lies in the viewport and its pixel id there (0
+        outside); read-only arrays, kept with the fragments (the footprint, the line rules and the shading bounds
+        each read them)."""
+        if self._pixel_ids is None:
+            W, H = self.width, self.height
+
+            def make() -> tuple[np.ndarray, np.ndarray]:
+                xy = self.fragments()[1]
+                inside = (xy[:, 0] >= 0) & (xy[:, 0] < W) & (xy[:, 1] >= 0) & (xy[:, 1] < H)
+                return inside, np.where(inside, xy[:, 1] * W + xy[:, 0], 0)
+            self._pixel_ids = memoized_arrays(self.lines, ("pixel ids", self.line_width, self.bits, W, H), make)
+        return self._pixel_ids
 
 
 def category_mask(cats: np.ndarray, ids) -> np.ndarray:
@@ -184,9 +192,9 @@ def footprint(scene: Scene, lines: LineRaster | None, tris: Primitives, raster: 
         hi = np.ceil(w.max(axis=1) + FOOTPRINT_MARGIN_PX - 0.5) + 0.5
         subset = boxes_holding(np.flatnonzero(where), lo, hi, W, H)
     line_mask = np.zeros(W * H, bool)
-    if lines is not None:
-        xy = lines.in_view()
-        line_mask[xy[:, 1] * W + xy[:, 0]] = True
+    if lines is not None and len(lines.lines.order):
+        inside, pid = lines.pixel_ids()
+        line_mask[pid[inside]] = True
     return line_mask, raster.footprint(subset, tie_rule)
 
 
