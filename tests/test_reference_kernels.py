@@ -170,12 +170,14 @@ def test_the_comparators_triangle_walk_lists_what_triangle_fragments_lists(tie_r
         for a, b in zip(got, (t, xy, w)):
             assert np.array_equal(a, b), trial
         keep = wanted[xy[:, 1] * W + xy[:, 0]]
-        got = raster.fragments(subset, tie_rule, wanted)
+        got = raster.fragments(subset, tie_rule, np.flatnonzero(wanted))
         for a, b in zip(got, (t[keep], xy[keep], w[keep])):
             assert np.array_equal(a, b), trial
         mask = np.zeros(W * H, bool)
         mask[xy[:, 1] * W + xy[:, 0]] = True
         assert np.array_equal(raster.footprint(subset, tie_rule), mask), trial
+    with pytest.raises(ValueError, match="sorted and distinct"):  # the per-row bisection needs them in order
+        raster.fragments(np.arange(len(v)), tie_rule, np.array([5, 3]))
 
 
 @pytest.mark.parametrize("bits", [2, 4, 8])

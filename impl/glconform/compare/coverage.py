@@ -122,15 +122,13 @@ def _neighbours(pids: np.ndarray, facts: PixelFacts, tris: Primitives, colours: 
     W, H = facts.width, facts.height
     n = len(tris.order)
     p0, p1, owner = triangle_edges(tris)
-    want = np.zeros(W * H, bool)
-    want[pids] = True
     row, seg, _ = near_points(pids, p0, p1, NEIGHBOUR_PX, W, H)
     near_keys = pids[row] * n + owner[seg]
     # and the triangles that hold the centre well inside: where triangles overlap (depth test, later triangles on
     # top), moving one triangle's edge shows the one underneath, whose own edges may be far away
     w2 = tris.window[:, :, :2]
     over = boxes_holding(pids, w2.min(axis=1) - 1.0, w2.max(axis=1) + 1.0, W, H)  # snapping moves < 1 px
-    t_in, xy_in, _ = raster.fragments(over, wanted=want)
+    t_in, xy_in, _ = raster.fragments(over, wanted=pids)
     pairs = unique(np.concatenate([near_keys, (xy_in[:, 1] * W + xy_in[:, 0]) * n + over[t_in]]))
     pid, tri = pairs // n, pairs % n
     w = tris.window[tri, :, :2]

@@ -572,7 +572,7 @@ def _fragment_sets(scene: Scene, lines: Primitives, tris: Primitives, layout, ra
         rules = (TIE_RULES if scene.blend != "none" else TIE_RULES[:1]) if kind == "tris" else (None,)
         for rule in rules:
             if kind == "tris":
-                index, xy, weights = raster.fragments(near, rule, wanted)
+                index, xy, weights = raster.fragments(near, rule, need)
                 index = near[index]
             else:
                 index, xy = line_raster.fragments()

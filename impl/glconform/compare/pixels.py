@@ -59,13 +59,13 @@ class TriangleRaster:
     def fragments(self, subset: np.ndarray, tie_rule: str = TIE_RULES[0], wanted: np.ndarray | None = None
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """triangle_fragments(vertices[subset]) for triangle indices `subset` (index into subset), only at the
-        pixels where `wanted` ((N,) bool) is set when it is given."""
+        pixels `wanted` (sorted, distinct flat pixel ids) when it is given."""
         from ..reference import kernels  # numba: imported on first use, not with the package
         subset = np.ascontiguousarray(subset, dtype=np.int64)
         every = wanted is None
-        mask = np.zeros(1, bool) if every else np.ascontiguousarray(wanted, dtype=bool)
+        ids = np.zeros(0, np.int64) if every else np.ascontiguousarray(wanted, dtype=np.int64)
         index, xy, edges = kernels.triangle_fragment_edges(self.vertices, subset, self.bits, self.width,
-                                                           self.height, _top_left(tie_rule), mask, every)
+                                                           self.height, _top_left(tie_rule), ids, every)
         v = self.vertices[subset]
         area = ((v[:, 1, 0] - v[:, 0, 0]) * (v[:, 2, 1] - v[:, 0, 1])
                 - (v[:, 2, 0] - v[:, 0, 0]) * (v[:, 1, 1] - v[:, 0, 1]))

@@ -202,28 +202,45 @@ def triangle_footprint(vertices, subset, bits, width, height, top_left, mask):
     """Set mask ((H * W,) bool) at every fragment of triangles subset[0], subset[1], ... (triangle_fragments'
     pixels, without listing them)."""
     none = np.empty((0, 2), np.int64)
-    _walk_fragments(vertices, subset, bits, width, height, top_left, mask, True, MARK, none[:, 0], none, none, mask)
+    nowhere = np.zeros(height + 1, np.int64)
+    _walk_fragments(vertices, subset, bits, width, height, top_left, nowhere, none[:, 0], True, MARK, none[:, 0],
+                    none, none, mask)
 
 
 @_jit
 def triangle_fragment_edges(vertices, subset, bits, width, height, top_left, wanted, every):
     """The fragments of triangles subset[0], subset[1], ... in triangle_fragments' order (triangle by triangle, rows
-    up, x increasing), only those at pixels where wanted ((H * W,) bool) is set unless `every`: (position in subset,
-    x, y, (k, 3) edge functions of the counter-clockwise triangle). Two walks: count, then fill."""
+    up, x increasing), only those at the pixels wanted (sorted flat pixel ids) unless `every`: (position in subset,
+    x, y, (k, 3) edge functions of the counter-clockwise triangle). Two walks: count, then fill; each row span
+    visits only its wanted pixels (the wanted x of each row, found by bisection), so the cost follows the rows and
+    the pixels asked, not the triangles' area."""
+    row_start = np.zeros(height + 1, np.int64)  # wanted[row_start[y]:row_start[y + 1]] lie in row y
+    wanted_x = np.empty(0 if every else len(wanted), np.int64)
+    if not every:
+        for k in range(len(wanted)):
+            if k and wanted[k] <= wanted[k - 1]:
+                raise ValueError("wanted pixel ids must be sorted and distinct")
+            row_start[wanted[k] // width + 1] += 1
+            wanted_x[k] = wanted[k] % width
+        for y in range(height):
+            row_start[y + 1] += row_start[y]
     none = np.empty((0, 2), np.int64)
-    count = _walk_fragments(vertices, subset, bits, width, height, top_left, wanted, every, COUNT,
-                            none[:, 0], none, none, wanted)
+    count = _walk_fragments(vertices, subset, bits, width, height, top_left, row_start, wanted_x, every, COUNT,
+                            none[:, 0], none, none, np.zeros(0, np.bool_))
     index = np.empty(count, np.int64)
     xy = np.empty((count, 2), np.int64)
     values = np.empty((count, 3), np.int64)
-    _walk_fragments(vertices, subset, bits, width, height, top_left, wanted, every, LIST, index, xy, values, wanted)
+    _walk_fragments(vertices, subset, bits, width, height, top_left, row_start, wanted_x, every, LIST, index, xy,
+                    values, np.zeros(0, np.bool_))
     return index, xy, values
 
 
 @numba.njit(error_model="numpy", nogil=True)
-def _walk_fragments(vertices, subset, bits, width, height, top_left, wanted, every, mode, index, xy, values, mask):
+def _walk_fragments(vertices, subset, bits, width, height, top_left, row_start, wanted_x, every, mode, index, xy,
+                    values, mask):
     """The walk of triangle_fragment_edges and triangle_footprint: the number of fragments (COUNT), written into
-    index, xy, values (LIST) or set in mask (MARK)."""
+    index, xy, values (LIST) or set in mask (MARK); unless `every`, only at the wanted x of each row
+    (wanted_x[row_start[y]:row_start[y + 1]], increasing)."""
     s = np.int64(1) << bits
     edges = np.empty((3, 4), np.int64)
     frow = np.empty(3, np.int64)
@@ -234,20 +251,28 @@ def _walk_fragments(vertices, subset, bits, width, height, top_left, wanted, eve
             continue
         for j in range(rows):
             lo, hi = _row_span(edges, frow, j, nx)
-            if every and mode == COUNT:
-                k += max(hi - lo + 1, 0)
+            if lo > hi:
                 continue
-            row = (y0 + j) * width + x0  # never read past the row: lo >= 0, hi < nx
-            for i in range(lo, hi + 1):
-                if every or wanted[row + i]:
-                    if mode == MARK:
-                        mask[row + i] = True
-                    elif mode == LIST:
-                        index[k] = q
-                        xy[k, 0], xy[k, 1] = x0 + i, y0 + j
-                        for e in range(3):
-                            values[k, e] = frow[e] + i * edges[e, 1]
-                    k += 1
+            if every and mode == COUNT:
+                k += hi - lo + 1
+                continue
+            y = y0 + j
+            row = wanted_x[row_start[y]:row_start[y + 1]]
+            if every:
+                first, last = x0 + lo, x0 + hi + 1  # every x of the span
+            else:
+                first = np.searchsorted(row, x0 + lo)
+                last = np.searchsorted(row, x0 + hi, side="right")
+            for a in range(first, last):
+                x = a if every else row[a]
+                if mode == MARK:
+                    mask[y * width + x] = True
+                elif mode == LIST:
+                    index[k] = q
+                    xy[k, 0], xy[k, 1] = x, y
+                    for e in range(3):
+                        values[k, e] = frow[e] + (x - x0) * edges[e, 1]
+                k += 1
     return k
 
 
