@@ -12,6 +12,7 @@ import dataclasses
 import numpy as np
 
 from ..compare.coverage import triangle_edges
+from ..compare.keys import unique_rows
 from ..compare.proximity import near_mask
 from ..reference.geometry import window_primitives
 from ..reference.lines import line_width_px, segment_fragments
@@ -28,7 +29,7 @@ def _unique_edges(snapped: np.ndarray) -> np.ndarray:
     swap = (p0[:, 0] > p1[:, 0]) | ((p0[:, 0] == p1[:, 0]) & (p0[:, 1] > p1[:, 1]))
     a = np.where(swap[:, None], p1, p0)
     b = np.where(swap[:, None], p0, p1)
-    return np.unique(np.concatenate([a, b], axis=1), axis=0) if len(a) else np.zeros((0, 4), np.int64)
+    return unique_rows(np.concatenate([a, b], axis=1))[0] if len(a) else np.zeros((0, 4), np.int64)
 
 
 def _flat(values: np.ndarray, bits: int) -> list[float]:
@@ -58,7 +59,8 @@ def scene_geometry(scene: Scene, bits: int, band: float | None) -> dict:
            "cut": int(max(len(edges), len(segments)) > MAX_EDGES), "fragments": None, "band_mask": None}
     if len(lines.order):
         width = line_width_px(scene.line_width)
-        _, xy = segment_fragments(lines.vertices, lines.exact_ends, width, bits, (W, H))  # as the reference
+        # the reference's fragments, by its compiled walk (the report's processes load the kernels for near_mask)
+        _, xy = segment_fragments(lines.vertices, lines.exact_ends, width, bits, (W, H), compiled=True)
         inside = (xy[:, 0] >= 0) & (xy[:, 0] < W) & (xy[:, 1] >= 0) & (xy[:, 1] < H)
         mask = np.zeros(W * H, bool)
         mask[xy[inside, 1] * W + xy[inside, 0]] = True
