@@ -176,8 +176,9 @@ def test_the_comparators_triangle_walk_lists_what_triangle_fragments_lists(tie_r
         mask = np.zeros(W * H, bool)
         mask[xy[:, 1] * W + xy[:, 0]] = True
         assert np.array_equal(raster.footprint(subset, tie_rule), mask), trial
-    with pytest.raises(ValueError, match="sorted and distinct"):  # the per-row bisection needs them in order
-        raster.fragments(np.arange(len(v)), tie_rule, np.array([5, 3]))
+    for wanted in ([5, 3], [4, 4], [-1, 3], [3, W * H]):  # the per-row bisection needs them in order, in view
+        with pytest.raises(ValueError, match="sorted, distinct and in the viewport"):
+            raster.fragments(np.arange(len(v)), tie_rule, np.array(wanted))
 
 
 @pytest.mark.parametrize("bits", [2, 4, 8])

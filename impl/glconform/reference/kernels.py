@@ -218,8 +218,8 @@ def triangle_fragment_edges(vertices, subset, bits, width, height, top_left, wan
     wanted_x = np.empty(0 if every else len(wanted), np.int64)
     if not every:
         for k in range(len(wanted)):
-            if k and wanted[k] <= wanted[k - 1]:
-                raise ValueError("wanted pixel ids must be sorted and distinct")
+            if (k and wanted[k] <= wanted[k - 1]) or not 0 <= wanted[k] < width * height:
+                raise ValueError("wanted pixel ids must be sorted, distinct and in the viewport")
             row_start[wanted[k] // width + 1] += 1
             wanted_x[k] = wanted[k] % width
         for y in range(height):
