@@ -499,7 +499,6 @@ def _write_results(run: Run, numbers: list[int], results: list[SceneResult], pla
         detail = scene_detail(run, n, r, place.out_dir, run_images, place.scene_files)
         detail["geometry_file"] = extras.overlay(r, detail["bits"]["reference"])
         detail["repro"], detail["repro_command"] = extras.repro(n, r, place.scene_files.get(r.scene_id))
-        detail["backend_info"] = next((b for b in run.backends if b["name"] == r.backend), {"name": r.backend})
         lines.append(f"glconform.registerDetail({n},{js_json(detail)});\n")
         if k + 1 == len(results) or results[k + 1].scene_id != r.scene_id:
             _write(batch, place.files / "data" / f"{place.detail_files[r.scene_id]}.js", "".join(lines))

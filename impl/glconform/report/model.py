@@ -307,6 +307,7 @@ def report_index(run: Run) -> dict:
     files = detail_files(run)
     return {"run_id": run.run_id, "created": run.created, "verdicts": list(VERDICTS), "vocabulary": vocabulary(),
             "categories": list(CATEGORIES[1:]), "backends": backend_names(run),
+            "backend_info": {b["name"]: b for b in run.backends},  # once, not in each result's detail
             "families": sorted({r.family for r in results}),
             "rules": sorted({rule for r in results for rule in finding_rules(r)}),
             "results": [index_entry(n, r, kind_group(kinds.get(r.backend, "")), files[r.scene_id])

@@ -900,7 +900,7 @@
     return loadScene().then(function (scene) {
       if (cur !== state) return;
       cur.scene = scene;
-      var d = cur.detail, r = d.result, f = k === null ? null : r.findings[k], b = d.backend_info || {};
+      var d = cur.detail, r = d.result, f = k === null ? null : r.findings[k], b = index.backend_info[r.backend] || {};
       var at = f && (f.pixels || [])[0] || (r.worst ? [r.worst.x, r.worst.y] : cur.mark ? [cur.mark.x, cur.mark.y] : null);
       var text = ['glconform: ' + r.scene_id + ' on ' + r.backend + ': ' + r.verdict +
                   (r.expectation ? ' (' + r.expectation + ')' : ''),
