@@ -424,7 +424,10 @@ def _gradient(scene, prims, table, index, xy, weights, bits, lines, nominal, inp
 def _widen(f: _Fragments, position_px: float, size: int) -> tuple[np.ndarray, np.ndarray, TermParts]:
     """Fragment intervals in RGBA8 (lo, hi) and what each term adds to their width."""
     from . import interpolation_kernels  # numba: imported on first use, not with the package
-    lo8, hi8 = interpolation_kernels.widened_rgba8(f.lo, f.hi, f.nominal, f.gradient, float(position_px), int(size),
+    # one layout for every caller (the values are views of the tables or fresh arrays): numba compiles, and caches,
+    # a kernel per array layout, and python -m glconform.compile fills the cache with one
+    lo, hi, nominal, gradient = (np.require(a, np.float64, ("C", "W")) for a in (f.lo, f.hi, f.nominal, f.gradient))
+    lo8, hi8 = interpolation_kernels.widened_rgba8(lo, hi, nominal, gradient, float(position_px), int(size),
                                                    BARYCENTRIC_ERROR, VERTEX_FIXED_POINT / 255.0)
     return lo8, hi8, TermParts(f, float(position_px), int(size))
 
