@@ -172,12 +172,13 @@ def _restricted(ctx: LineContext, asked: np.ndarray, checked: np.ndarray | None)
         return ctx
     rows = keep[ctx.seg_e]
     renumber = np.cumsum(keep) - 1
-    seg_e = renumber[ctx.seg_e[rows]]
-    seg_e.setflags(write=False)  # as the raster's: numba compiles a kernel apart for read-only and writeable arrays
+    seg_e, pid_e = renumber[ctx.seg_e[rows]], ctx.pid_e[rows]
+    for a in (seg_e, pid_e):  # as the raster's: numba compiles a kernel apart for read-only and writeable arrays
+        a.setflags(write=False)
     return LineContext(scene=ctx.scene, facts=ctx.facts, lines=ctx.lines.take(segments), W=ctx.W,
                        H=ctx.H, s=ctx.s, width=ctx.width, x_major=ctx.x_major[segments], delta=ctx.delta[segments],
                        additive=ctx.additive, seg_e=seg_e, xy_e=ctx.xy_e[rows], use_e=ctx.use_e[rows],
-                       pid_e=ctx.pid_e[rows], segment_ids=segments)
+                       pid_e=pid_e, segment_ids=segments)
 
 
 def _hit_counts(ctx: LineContext, cand: _Candidates, colours) -> tuple[np.ndarray, np.ndarray]:

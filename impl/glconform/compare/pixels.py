@@ -167,6 +167,12 @@ def clear_rgba8(scene: Scene) -> np.ndarray:
     return to_unorm8(np.asarray(scene.clear_color, dtype=np.float64))
 
 
+def _read_only(a: np.ndarray) -> np.ndarray:
+    view = a.view()
+    view.flags.writeable = False
+    return view
+
+
 def packed_rgba8(values: np.ndarray) -> np.ndarray:
     """(N,) uint32: each contiguous RGBA8 pixel as one word (R in the lowest byte on little-endian machines)."""
     return np.ascontiguousarray(values, dtype=np.uint8).reshape(-1, 4).view(np.uint32).reshape(-1)
@@ -227,8 +233,9 @@ def pixel_facts(scene: Scene, expected: np.ndarray, actual: np.ndarray, alpha_bi
     from . import kernels  # numba: imported on first use, not with the package
     clear = clear_rgba8(scene)
     channels = 4 if alpha_bits > 0 else 3
-    e8 = np.ascontiguousarray(expected, dtype=np.uint8).reshape(-1, 4)
-    a8 = np.ascontiguousarray(actual, dtype=np.uint8).reshape(-1, 4)
+    # read-only views whether the images are (golden memo, lent GL images) or not: numba compiles a kernel apart
+    # for read-only and writeable arrays, and the cache python -m glconform.compile fills holds one
+    e8, a8 = (_read_only(np.ascontiguousarray(image, dtype=np.uint8).reshape(-1, 4)) for image in (expected, actual))
     e16, a16, diff, covered_e, covered_a = kernels.pixel_differences(
         e8, a8, packed_rgba8(e8), packed_rgba8(a8), packed_rgba8(clear.astype(np.uint8))[0], _channel_mask(channels))
     return PixelFacts(width=scene.width, height=scene.height, clear=clear, expected=e16, actual=a16, diff=diff,
