@@ -13,6 +13,15 @@ from glconform.compare.proximity import neighbourhood_walk, segment_neighbourhoo
 S = 40
 
 
+def as_in_runs(a: np.ndarray) -> np.ndarray:
+    """A read-only view, as the comparator passes its memoized fragment tables: numba compiles a kernel apart for
+    read-only and writeable arrays, and the kernel tests then load the kernels bootstrap.sh compiled instead of
+    compiling their own (seconds each on a fresh checkout)."""
+    view = a.view()
+    view.flags.writeable = False
+    return view
+
+
 def test_neighbourhood_is_every_pixel_within_reach_of_every_segment():
     rng = np.random.default_rng(3)
     p0 = rng.uniform(-5, S + 5, (30, 2))
@@ -81,7 +90,7 @@ def test_line_candidates_are_the_neighbourhood_with_fits_and_expectations_in_lex
 
     walk = neighbourhood_walk(p0, p1, radius, W, H, where)
     seg, got_pid, dist, expecting, inner, fits, position = kernels.line_candidates(
-        *walk, frag_seg, frag_x, frag_y, has, ends, exp_pid, exp_seg, exp_inner)
+        *walk, as_in_runs(frag_seg), frag_x, frag_y, has, ends, exp_pid, exp_seg, exp_inner)
 
     same = s[:, None] == frag_seg[None, :]
     near = (np.abs(x[:, None] - frag_x[None]) <= 1) & (np.abs(y[:, None] - frag_y[None]) <= 1)
@@ -117,9 +126,11 @@ def test_the_per_segment_kernels_refuse_rows_out_of_segment_order():
     unsorted, xy = np.array([1, 0]), np.array([0, 0])
     ends = np.zeros((2, 2, 2), np.int64)
     with pytest.raises(ValueError, match="sorted by segment"):
-        kernels.line_candidates(*walk, unsorted, xy, xy, np.ones(2, bool), ends, xy, np.array([0, 1]), xy > 0)
+        kernels.line_candidates(*walk, as_in_runs(unsorted), xy, xy, np.ones(2, bool), ends, xy, np.array([0, 1]),
+                                xy > 0)
     with pytest.raises(ValueError, match="sorted by segment"):
-        kernels.line_candidates(*walk, np.array([0, 1]), xy, xy, np.ones(2, bool), ends, xy, unsorted, xy > 0)
+        kernels.line_candidates(*walk, as_in_runs(np.array([0, 1])), xy, xy, np.ones(2, bool), ends, xy, unsorted,
+                                xy > 0)
 
 
 def test_unique_rows_is_numpys_unique_over_rows():
@@ -144,7 +155,7 @@ def test_column_groups_are_the_fragments_grouped_by_segment_and_major():
                                                 lambda k: rng.integers(-3, 3, k), lambda k: rng.random(k) < 0.8)
     far = 1 << 30
     e_lo, e_hi, base, slot_group, g_slot, g_seg, lo, hi, used, every, frag_group = kernels.column_groups(
-        seg, major, minor, use, n_seg, far)
+        as_in_runs(seg), major, minor, use, n_seg, far)
     groups = {}
     for i, key in enumerate(zip(seg.tolist(), major.tolist())):
         groups.setdefault(key, []).append(i)
@@ -172,7 +183,7 @@ def test_pairs_among_is_membership_of_the_kept_pairs():
     seg, pid = _sorted_by_segment(rng, 400, 20, lambda k: rng.integers(0, 50, k))
     key_seg, key_pid, kept = _sorted_by_segment(rng, 300, 20, lambda k: rng.integers(0, 50, k),
                                                 lambda k: rng.random(k) < 0.7)
-    got = kernels.pairs_among(seg, pid, key_seg, key_pid, kept, 50)
+    got = kernels.pairs_among(seg, pid, as_in_runs(key_seg), as_in_runs(key_pid), kept, 50)
     want = {(s, p) for s, p, k in zip(key_seg.tolist(), key_pid.tolist(), kept.tolist()) if k}
     assert got.tolist() == [(s, p) in want for s, p in zip(seg.tolist(), pid.tolist())]
     assert got.any() and not got.all()
@@ -203,7 +214,7 @@ def test_correspondence_is_rule_1_written_out():
                                                  lambda k: rng.integers(0, 4, k))
     use = rng.random(len(e_seg)) < 0.9
     e_lo, e_hi, base, slot_group, g_slot, g_seg, lo, hi, used, every, _ = kernels.column_groups(
-        e_seg, e_major, e_minor, use, n_seg, 1 << 30)
+        as_in_runs(e_seg), e_major, e_minor, use, n_seg, 1 << 30)
     inner = used & (rng.random(len(g_slot)) < 0.7)
     need = rng.integers(1, 3, len(g_slot))
     seg, m, n, x, y = _sorted_by_segment(rng, 200, n_seg, lambda k: rng.integers(-2, 15, k),
@@ -249,7 +260,7 @@ def test_correspondence_is_rule_1_written_out():
 def test_widened_rgba8_is_the_interval_grown_by_its_terms_clipped_and_quantized():
     from glconform.compare.interpolation_kernels import widened_rgba8
     rng = np.random.default_rng(8)
-    lo = rng.uniform(-0.1, 1.1, (200, 8))[:, 2:6]  # columns of a wider table, as the fragments' values are
+    lo = np.ascontiguousarray(rng.uniform(-0.1, 1.1, (200, 4)))  # contiguous, as error_model passes them
     hi = lo + rng.uniform(0, 0.1, (200, 4))
     nominal, gradient = rng.uniform(0, 1, (200, 4)), rng.uniform(0, 0.05, (200, 4))
     lo[0, 0], gradient[1, 1], hi[2, 2], lo[3, 3] = np.nan, np.inf, np.inf, -np.inf

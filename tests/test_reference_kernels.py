@@ -199,12 +199,15 @@ def test_line_fragment_list_is_the_wide_line_fragments_of_lines_py(bits):
     d[1::13, 1] = 0                  # horizontal
     d[2::11] = d[2::11, :1]          # diagonals
     vertices = np.stack([a, a + d], axis=1).astype(np.int64)
+    vertices.flags.writeable = False  # as lines.segment_fragments passes them: the kernel bootstrap.sh compiled
     for width in (1, 2, 3, 5):
         seg, xy = kernels.line_fragment_list(vertices, bits, width)
         want_seg, want_xy = wide_line_fragments(vertices[:, 0], vertices[:, 1], width, bits)
         assert np.array_equal(seg, want_seg) and np.array_equal(xy, want_xy), width
     assert len(seg) > 10 * len(vertices)
-    empty = kernels.line_fragment_list(np.zeros((0, 2, 2), np.int64), bits, 1)
+    none = np.zeros((0, 2, 2), np.int64)
+    none.flags.writeable = False
+    empty = kernels.line_fragment_list(none, bits, 1)
     assert empty[0].shape == (0,) and empty[1].shape == (0, 2)
 
 

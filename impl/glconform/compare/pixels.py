@@ -50,7 +50,8 @@ class TriangleRaster:
     subset, filtered to the pixels: the tests hold it to that)."""
 
     def __init__(self, vertices: np.ndarray, bits: int, width: int, height: int):
-        self.vertices = np.ascontiguousarray(vertices, dtype=np.int64).reshape(-1, 3, 2)
+        # read-only, as window_primitives' arrays are: numba compiles a kernel apart for writeable arrays
+        self.vertices = _read_only(np.ascontiguousarray(vertices, dtype=np.int64).reshape(-1, 3, 2))
         self.bits, self.width, self.height = bits, width, height
 
     def holds(self, vertices: np.ndarray, bits: int) -> bool:
