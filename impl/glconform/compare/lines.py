@@ -106,8 +106,8 @@ def _candidates(ctx: LineContext, relevant: np.ndarray) -> _Candidates:
     g, e = ctx.groups, ctx.use_e
     from . import kernels  # numba: imported on first use, not with the package
     seg, pid, dist, expecting, inner, fits, rank = kernels.line_candidates(
-        *walk, ctx.seg_e, np.ascontiguousarray(ctx.xy_e[:, 0]), np.ascontiguousarray(ctx.xy_e[:, 1]), g.has_e, g.ends,
-        ctx.pid_e[e], ctx.seg_e[e], g.inner_e[e])
+        *walk, ctx.seg_e, ctx.xy_e[:, 0].copy(), ctx.xy_e[:, 1].copy(), g.has_e, g.ends, ctx.pid_e[e], ctx.seg_e[e],
+        g.inner_e[e])  # copies: writeable whatever xy_e's length (one compiled kernel)
     return _Candidates(seg, pid, dist, expecting, inner, rank == 0, rank, fits)
 
 

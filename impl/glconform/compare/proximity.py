@@ -124,8 +124,8 @@ def _tile_pairs(pids, width: int, height: int, lo=None, hi=None, p0=None, p1=Non
     p0, p1 = (np.ascontiguousarray(p0, np.float64).reshape(-1, 2), np.ascontiguousarray(p1, np.float64).reshape(-1, 2)
               ) if segments else (none, none)
     from . import kernels  # numba: imported on first use, not with the package
-    return kernels.tile_pairs(np.asarray(pids, np.int64), width, height, lo, hi, p0, p1, float(radius), segments,
-                              any_only, per_box, TILE, SMALL_PAIRS)
+    return kernels.tile_pairs(np.ascontiguousarray(pids, np.int64), width, height, lo, hi, p0, p1, float(radius),
+                              segments, any_only, per_box, TILE, SMALL_PAIRS)
 
 
 def boxes_holding(pids: np.ndarray, lo: np.ndarray, hi: np.ndarray, width: int, height: int) -> np.ndarray:
