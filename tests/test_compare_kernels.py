@@ -9,17 +9,14 @@ import pytest
 
 from glconform.compare import kernels
 from glconform.compare.proximity import neighbourhood_walk, segment_neighbourhood
+from glconform.scene.arrays import read_only_view
 
 S = 40
 
 
-def as_in_runs(a: np.ndarray) -> np.ndarray:
-    """A read-only view, as the comparator passes its memoized fragment tables: numba compiles a kernel apart for
-    read-only and writeable arrays, and the kernel tests then load the kernels bootstrap.sh compiled instead of
-    compiling their own (seconds each on a fresh checkout)."""
-    view = a.view()
-    view.flags.writeable = False
-    return view
+# the arrays the comparator passes read-only (its memoized fragment tables), passed so here too: the tests then load
+# the kernels bootstrap.sh compiled instead of compiling their own (seconds each on a fresh checkout)
+as_in_runs = read_only_view
 
 
 def test_neighbourhood_is_every_pixel_within_reach_of_every_segment():

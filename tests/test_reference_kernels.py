@@ -199,7 +199,7 @@ def test_line_fragment_list_is_the_wide_line_fragments_of_lines_py(bits):
     d[1::13, 1] = 0                  # horizontal
     d[2::11] = d[2::11, :1]          # diagonals
     vertices = np.stack([a, a + d], axis=1).astype(np.int64)
-    vertices.flags.writeable = False  # as lines.segment_fragments passes them: the kernel bootstrap.sh compiled
+    vertices.flags.writeable = False  # as lines.segment_fragments passes them (scene.arrays.read_only_view)
     for width in (1, 2, 3, 5):
         seg, xy = kernels.line_fragment_list(vertices, bits, width)
         want_seg, want_xy = wide_line_fragments(vertices[:, 0], vertices[:, 1], width, bits)

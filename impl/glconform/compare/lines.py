@@ -30,6 +30,7 @@ import numpy as np
 from ..reference.framebuffer import to_unorm8
 from ..reference.geometry import AttributeLayout, Primitives
 from ..scene import Scene
+from ..scene.arrays import read_only_view
 from . import line_rules
 from .line_rules import ALLOWED, VIOLATION  # noqa: F401 (the line categories, re-exported)
 from .line_rules import ExpectedGroups, LineContext
@@ -172,9 +173,8 @@ def _restricted(ctx: LineContext, asked: np.ndarray, checked: np.ndarray | None)
         return ctx
     rows = keep[ctx.seg_e]
     renumber = np.cumsum(keep) - 1
-    seg_e, pid_e = renumber[ctx.seg_e[rows]], ctx.pid_e[rows]
-    for a in (seg_e, pid_e):  # as the raster's: numba compiles a kernel apart for read-only and writeable arrays
-        a.setflags(write=False)
+    # read-only, as the raster's (scene.arrays.read_only_view: one compiled kernel)
+    seg_e, pid_e = read_only_view(renumber[ctx.seg_e[rows]]), read_only_view(ctx.pid_e[rows])
     return LineContext(scene=ctx.scene, facts=ctx.facts, lines=ctx.lines.take(segments), W=ctx.W,
                        H=ctx.H, s=ctx.s, width=ctx.width, x_major=ctx.x_major[segments], delta=ctx.delta[segments],
                        additive=ctx.additive, seg_e=seg_e, xy_e=ctx.xy_e[rows], use_e=ctx.use_e[rows],

@@ -20,6 +20,7 @@ from ..reference.geometry import Primitives
 from ..reference.lines import line_width_px, segment_fragments
 from ..reference.triangles import TIE_RULES
 from ..scene import Scene
+from ..scene.arrays import read_only_view
 from .proximity import boxes_holding
 
 FOOTPRINT_MARGIN_PX = 2.0  # the classifiers look at differing pixels and their 3x3 neighbourhood
@@ -50,8 +51,7 @@ class TriangleRaster:
     subset, filtered to the pixels: the tests hold it to that)."""
 
     def __init__(self, vertices: np.ndarray, bits: int, width: int, height: int):
-        # read-only, as window_primitives' arrays are: numba compiles a kernel apart for writeable arrays
-        self.vertices = _read_only(np.ascontiguousarray(vertices, dtype=np.int64).reshape(-1, 3, 2))
+        self.vertices = read_only_view(np.ascontiguousarray(vertices, dtype=np.int64).reshape(-1, 3, 2))
         self.bits, self.width, self.height = bits, width, height
 
     def holds(self, vertices: np.ndarray, bits: int) -> bool:
@@ -168,12 +168,6 @@ def clear_rgba8(scene: Scene) -> np.ndarray:
     return to_unorm8(np.asarray(scene.clear_color, dtype=np.float64))
 
 
-def _read_only(a: np.ndarray) -> np.ndarray:
-    view = a.view()
-    view.flags.writeable = False
-    return view
-
-
 def packed_rgba8(values: np.ndarray) -> np.ndarray:
     """(N,) uint32: each contiguous RGBA8 pixel as one word (R in the lowest byte on little-endian machines)."""
     return np.ascontiguousarray(values, dtype=np.uint8).reshape(-1, 4).view(np.uint32).reshape(-1)
@@ -234,9 +228,8 @@ def pixel_facts(scene: Scene, expected: np.ndarray, actual: np.ndarray, alpha_bi
     from . import kernels  # numba: imported on first use, not with the package
     clear = clear_rgba8(scene)
     channels = 4 if alpha_bits > 0 else 3
-    # read-only views whether the images are (golden memo, lent GL images) or not: numba compiles a kernel apart
-    # for read-only and writeable arrays, and the cache python -m glconform.compile fills holds one
-    e8, a8 = (_read_only(np.ascontiguousarray(image, dtype=np.uint8).reshape(-1, 4)) for image in (expected, actual))
+    # read-only whether the images are (golden images, lent GL images) or not: one compiled kernel (read_only_view)
+    e8, a8 = (read_only_view(np.ascontiguousarray(image, dtype=np.uint8).reshape(-1, 4)) for image in (expected, actual))
     e16, a16, diff, covered_e, covered_a = kernels.pixel_differences(
         e8, a8, packed_rgba8(e8), packed_rgba8(a8), packed_rgba8(clear.astype(np.uint8))[0], _channel_mask(channels))
     return PixelFacts(width=scene.width, height=scene.height, clear=clear, expected=e16, actual=a16, diff=diff,

@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..scene.arrays import read_only_view
+
 # column fragments evaluated per batch of segments: keeps the per-fragment temporaries in cache
 BATCH = 1 << 18
 
@@ -179,9 +181,8 @@ def segment_fragments(vertices: np.ndarray, exact_ends: dict[int, tuple[int, int
     what the tests hold it to)."""
     if compiled:
         from . import kernels  # imported on first use: importing numba takes ~0.7 s
-        snapped = np.ascontiguousarray(vertices, np.int64).view()
-        snapped.flags.writeable = False  # as window_primitives' are: one compiled kernel for every caller
-        seg, xy = kernels.line_fragment_list(snapped, subpixel_bits, width)
+        seg, xy = kernels.line_fragment_list(read_only_view(np.ascontiguousarray(vertices, np.int64)), subpixel_bits,
+                                             width)
     else:
         seg, xy = wide_line_fragments(vertices[:, 0], vertices[:, 1], width, subpixel_bits)
     if not exact_ends:

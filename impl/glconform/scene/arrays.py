@@ -49,3 +49,13 @@ def vertex_arrays(draw) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | Non
 def _read_only(array: np.ndarray) -> np.ndarray:
     array.flags.writeable = False  # shared by every caller: nobody may change a Scene's numbers
     return array
+
+
+def read_only_view(array: np.ndarray) -> np.ndarray:
+    """A read-only view of an array the caller does not own. The compiled kernels take their arrays this way, as the
+    memoized ones (these vertex arrays, the window primitives) are: numba compiles and caches a kernel apart for
+    read-only and writeable arguments, and one kind per argument lets the cache that python -m glconform.compile
+    fills serve every caller."""
+    view = array.view()
+    view.flags.writeable = False
+    return view
